@@ -1,0 +1,1 @@
+"""ns_drake: null-space divided compliant control in Drake."""

@@ -1,0 +1,1 @@
+"""Controllers (LeafSystems) and the projection math they share."""

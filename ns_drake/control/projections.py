@@ -1,0 +1,161 @@
+"""Projection math of null-space divided control (Wilhelm et al. 2019), pure numpy.
+
+Everything here is a function of matrices and vectors only, so it can be tested to machine
+precision, reused by every controller (null-space, hybrid baselines) and benchmarked
+without Drake. Equation numbers refer to the paper.
+
+Conventions: a Jacobian ``J`` maps joint velocities (n) to task velocities (m). The
+identity-weighted pseudo-inverse of eq. 2 is ``J^T (J J^T)^-1``: it is exact for full row
+rank and is computed with a Cholesky solve of the small m x m Gram matrix instead of an
+SVD (cheaper and exact where the SVD pseudo-inverse is). Near a singularity a damping term
+``lambda^2 I`` is added to the Gram matrix (damped least squares), which keeps every output
+finite and bounded by ``|x| / (2 lambda)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = [
+    "selection_matrix",
+    "complement_selection",
+    "pinv",
+    "damped_pinv",
+    "null_space_projector",
+    "kinematic_flexibility",
+    "fisher_mujtaba_coupling",
+    "null_space_cartesian_coupling",
+    "null_space_joint_coupling",
+    "force_priority_coupling",
+]
+
+
+def selection_matrix(axes: Sequence[int], dim: int = 6) -> np.ndarray:
+    """Rows of the identity that pick ``axes`` out of a ``dim`` vector (S_x, S_f of eq. 1).
+
+    Args:
+        axes: indices of the selected Cartesian axes, each in [0, dim), no repeats.
+        dim: size of the full task space (6 for a spatial velocity).
+    """
+    axes = list(axes)
+    if len(set(axes)) != len(axes):
+        raise ValueError(f"selection axes must not repeat, got {axes}")
+    for a in axes:
+        if not 0 <= a < dim:
+            raise ValueError(f"selection axis {a} is outside [0, {dim})")
+    S = np.zeros((len(axes), dim))
+    S[np.arange(len(axes)), axes] = 1.0
+    return S
+
+
+def complement_selection(axes: Sequence[int], dim: int = 6) -> np.ndarray:
+    """The selection of every axis not in ``axes`` (S_f = I - S_x in the paper's words)."""
+    return selection_matrix([a for a in range(dim) if a not in set(axes)], dim)
+
+
+def damped_pinv(J: np.ndarray, damping: float = 0.0) -> np.ndarray:
+    """Identity-weighted pseudo-inverse ``J^T (J J^T + damping^2 I)^-1`` (eq. 2).
+
+    With ``damping = 0`` this is the exact Moore-Penrose inverse of a full-row-rank J.
+    A Cholesky factorisation of the m x m Gram matrix replaces an SVD; if the Gram matrix
+    is numerically singular (and no damping was given) the SVD pseudo-inverse is used, so
+    the result is always finite.
+    """
+    J = np.asarray(J, dtype=float)
+    G = J @ J.T
+    if damping > 0.0:
+        G = G + (damping * damping) * np.eye(G.shape[0])
+    try:
+        L = np.linalg.cholesky(G)
+    except np.linalg.LinAlgError:
+        return np.linalg.pinv(J)
+    # J^T G^-1 = (G^-1 J)^T; two triangular solves of L L^T X = J.
+    X = np.linalg.solve(L.T, np.linalg.solve(L, J))
+    if not np.all(np.isfinite(X)):
+        return np.linalg.pinv(J)
+    return X.T
+
+
+def pinv(J: np.ndarray, sigma_min: float = 1e-3, damping_max: float = 0.05) -> np.ndarray:
+    """Pseudo-inverse of eq. 2 with damping that switches on only near a singularity.
+
+    The damping grows smoothly from 0 (when the smallest singular value of J is at least
+    ``sigma_min``) to ``damping_max`` (at a singularity), the classic variable damping of
+    Nakamura/Maciejewski: away from singularities the projection is exact, so the
+    orthogonality of eq. 34/35 holds to machine precision there.
+    """
+    J = np.asarray(J, dtype=float)
+    # Smallest eigenvalue of the Gram matrix = sigma_min(J)^2; eigvalsh of an m x m
+    # symmetric matrix is cheaper than an SVD of J.
+    s2 = float(np.linalg.eigvalsh(J @ J.T)[0])
+    s = np.sqrt(max(s2, 0.0))
+    if s >= sigma_min:
+        return damped_pinv(J, 0.0)
+    lam = damping_max * np.sqrt(1.0 - (s / sigma_min) ** 2)
+    return damped_pinv(J, lam)
+
+
+def null_space_projector(J: np.ndarray, J_pinv: np.ndarray | None = None) -> np.ndarray:
+    """Null-space projector ``N = I - J^# J`` (eq. 4), symmetric and idempotent."""
+    J = np.asarray(J, dtype=float)
+    if J_pinv is None:
+        J_pinv = pinv(J)
+    return np.eye(J.shape[1]) - J_pinv @ J
+
+
+def kinematic_flexibility(J_p: np.ndarray, N: np.ndarray, n_f: np.ndarray) -> float:
+    """``k_n = n_f^T J_p N J_p^T n_f`` (eq. 10, per axis eq. 22), >= 0 for a projector N.
+
+    It measures how much Cartesian motion along ``n_f`` the null space can still produce;
+    it vanishes where the null space cannot move the contact point along the force.
+    """
+    g = J_p.T @ n_f
+    return float(g @ N @ g)
+
+
+def fisher_mujtaba_coupling(
+    J: np.ndarray, S_x: np.ndarray, S_f: np.ndarray, xdot_x: np.ndarray, xdot_f: np.ndarray
+) -> float:
+    """Dot product of eq. 32: the two Cartesian addends of eq. 31, non-zero in general."""
+    Jx = S_x @ J
+    a = Jx @ (pinv(Jx) @ xdot_x)
+    b = Jx @ ((S_f @ J).T @ xdot_f)
+    return float(a @ b)
+
+
+def null_space_cartesian_coupling(
+    J: np.ndarray, S_x: np.ndarray, xdot_x: np.ndarray, xdot_f: np.ndarray
+) -> float:
+    """Dot product of eq. 34 for the null-space split of eq. 33; zero by construction."""
+    Jx = S_x @ J
+    Jx_pinv = pinv(Jx)
+    N_x = null_space_projector(Jx, Jx_pinv)
+    a = Jx @ (Jx_pinv @ xdot_x)
+    b = Jx @ (N_x @ (J.T @ xdot_f))
+    return float(a @ b)
+
+
+def null_space_joint_coupling(
+    J: np.ndarray, S_x: np.ndarray, xdot_x: np.ndarray, xdot_f: np.ndarray
+) -> float:
+    """Dot product of eq. 35: joint velocities of the position and the force loop."""
+    Jx = S_x @ J
+    Jx_pinv = pinv(Jx)
+    N_x = null_space_projector(Jx, Jx_pinv)
+    return float((Jx_pinv @ xdot_x) @ (N_x @ (J.T @ xdot_f)))
+
+
+def force_priority_coupling(
+    J: np.ndarray, S_x: np.ndarray, S_f: np.ndarray, xdot_x: np.ndarray, xdot_f: np.ndarray
+) -> float:
+    """Dot product of eq. 38 for force priority (eq. 36-37).
+
+    The paper prints ``N_f (S_f J)^# xdot_x`` in eq. 38; the position-driven velocity of
+    eq. 36 it stands for is ``N_f (S_x J)^# xdot_x``, which is what is used here.
+    """
+    Jx = S_x @ J
+    Jf = S_f @ J
+    N_f = null_space_projector(Jf)
+    return float((N_f @ (pinv(Jx) @ xdot_x)) @ (Jf.T @ xdot_f))

@@ -1,0 +1,231 @@
+"""The station: RX90B, joint servo, F/T sensor, tool and environment as one Diagram.
+
+``make_station(scenario, meshcat=None)`` builds a Diagram named ``"station"`` that exports
+every signal a controller needs under stable names, so a user wires their own systems to
+it without touching its internals:
+
+    inputs:   rx90b.desired_state        [q_cmd; qdot_cmd] for the joint servo (12)
+              applied_spatial_force      extra ExternallyAppliedSpatialForce list
+    outputs:  rx90b.state                measured [q; v] (12)
+              ft_sensor.wrench           tool-on-environment wrench, sensor frame (6)
+              ft_sensor.wrench_world     the same, expressed in world (6)
+              contact_results, body_poses, reaction_forces, query_object
+              rx90b.net_actuation        joint torques actually applied (6)
+
+The joint servo is the plant's implicit actuator PD (stable at stiff gains under SAP),
+tuned per joint to ``robot.servo_bandwidth_hz`` with the reflected rotor inertia, plus
+gravity feed-forward from Drake's InverseDynamics in gravity-compensation mode. The tool is
+welded to the flange; that weld is the F/T sensor.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from pydrake.common import RandomDistribution
+from pydrake.geometry import Meshcat, ProximityProperties, RoleAssign, SceneGraph
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    CoulombFriction,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains
+from pydrake.systems.controllers import InverseDynamics
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, RandomSource
+from pydrake.visualization import AddDefaultVisualization
+
+from ns_drake.scenario import Scenario
+from ns_drake.sensors import ForceTorqueSensor
+
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+RX90B_URL = "package://ns_drake_models/rx90b/rx90b.urdf"
+
+# Tool and environment models per environment.kind: (tool url, tool model, environment url).
+_SETUPS = {
+    "none": ("package://ns_drake_models/tools/probe.sdf", None),
+    "flat": (
+        "package://ns_drake_models/tools/probe.sdf",
+        "package://ns_drake_models/environment/flat_surface.sdf",
+    ),
+    "plateau": (
+        "package://ns_drake_models/contact/femur_replica.sdf",
+        "package://ns_drake_models/contact/tibia_plateau.sdf",
+    ),
+}
+
+
+def make_parser(plant: MultibodyPlant) -> Parser:
+    """A parser that resolves ``package://ns_drake_models/...``."""
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(MODELS_DIR / "package.xml"))
+    return parser
+
+
+class Station(Diagram):
+    """The station Diagram (see the module docstring for its ports).
+
+    Attributes give the pieces a controller is built from: ``plant`` (the station's own,
+    for making private contexts), ``rx90b`` and ``tool`` model instances, ``tcp_frame``,
+    ``sensor_frame``, ``environment`` (model instance or None) and ``sensor``.
+    """
+
+    def __init__(self, scenario: Scenario, meshcat: Meshcat | None = None) -> None:
+        super().__init__()
+        self.scenario = scenario
+        builder = DiagramBuilder()
+        config = MultibodyPlantConfig(
+            time_step=scenario.plant.time_step,
+            discrete_contact_approximation=scenario.plant.discrete_contact_approximation,
+            contact_model=scenario.plant.contact_model,
+        )
+        plant, scene_graph = AddMultibodyPlant(config, builder)
+        self.plant: MultibodyPlant = plant
+        self.scene_graph: SceneGraph = scene_graph
+        parser = make_parser(plant)
+
+        self.rx90b = parser.AddModels(url=RX90B_URL)[0]
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base_link", self.rx90b))
+        env = scenario.environment
+        if env.kind not in _SETUPS:
+            raise NotImplementedError(f"environment.kind {env.kind!r} is not built yet")
+        tool_url, env_url = _SETUPS[env.kind]
+        self.tool = parser.AddModels(url=tool_url)[0]
+        self.sensor_frame = plant.GetFrameByName("flange", self.rx90b)
+        tool_body = plant.GetBodyIndices(self.tool)[0]
+        self.weld = plant.WeldFrames(self.sensor_frame, plant.get_body(tool_body).body_frame())
+        self.tcp_frame = plant.GetFrameByName("tcp", self.tool)
+        self.environment: ModelInstanceIndex | None = None
+        if env_url is not None:
+            self.environment = parser.AddModels(url=env_url)[0]
+            env_body = plant.get_body(plant.GetBodyIndices(self.environment)[0])
+            # The surface is unknown to the controller: it may sit anywhere along its normal.
+            p = np.asarray(env.position_m) + [0.0, 0.0, env.surface_offset_m]
+            plant.WeldFrames(plant.world_frame(), env_body.body_frame(), RigidTransform(p))
+
+        # PD gains must exist before Finalize so the plant treats the actuators as servos;
+        # their values are set below from the finalized mass matrix.
+        for a in plant.GetJointActuatorIndices(self.rx90b):
+            plant.get_joint_actuator(a).set_controller_gains(PdControllerGains(p=1.0, d=1.0))
+        plant.Finalize()
+        self._set_servo_gains(scenario)
+        self._set_contact_material(scenario)
+
+        # Gravity feed-forward: C++ inverse dynamics of the whole (robot-only DOF) plant.
+        if scenario.robot.gravity_feedforward:
+            gravity = builder.AddNamedSystem(
+                "gravity_feedforward",
+                InverseDynamics(plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation),
+            )
+            builder.Connect(plant.get_state_output_port(), gravity.get_input_port_estimated_state())
+            builder.Connect(
+                gravity.get_output_port_generalized_force(),
+                plant.get_actuation_input_port(self.rx90b),
+            )
+        else:
+            zero = builder.AddNamedSystem(
+                "zero_feedforward", ConstantVectorSource(np.zeros(plant.num_actuators()))
+            )
+            builder.Connect(zero.get_output_port(), plant.get_actuation_input_port(self.rx90b))
+
+        s = scenario.sensor
+        self.sensor = builder.AddNamedSystem(
+            "ft_sensor",
+            ForceTorqueSensor(
+                plant=plant,
+                robot=self.rx90b,
+                weld_index=self.weld.index(),
+                tool_bodies=list(plant.GetBodyIndices(self.tool)),
+                rate_hz=s.rate_hz,
+                noise_std_n=s.noise_std_n,
+                noise_std_nm=s.noise_std_nm,
+                bias=np.r_[s.bias_n, s.bias_nm],
+                filter_time_constant_s=s.filter_time_constant_s,
+                gravity_compensation=s.gravity_compensation,
+            ),
+        )
+        noise = builder.AddNamedSystem(
+            "ft_noise", RandomSource(RandomDistribution.kGaussian, 6, 1.0 / s.rate_hz)
+        )
+        builder.Connect(noise.get_output_port(), self.sensor.get_noise_input_port())
+        builder.Connect(
+            plant.get_reaction_forces_output_port(), self.sensor.get_reaction_forces_input_port()
+        )
+        builder.Connect(
+            plant.get_state_output_port(self.rx90b), self.sensor.get_robot_state_input_port()
+        )
+
+        if meshcat is not None:
+            AddDefaultVisualization(builder, meshcat=meshcat)
+
+        builder.ExportInput(plant.get_desired_state_input_port(self.rx90b), "rx90b.desired_state")
+        builder.ExportInput(plant.get_applied_spatial_force_input_port(), "applied_spatial_force")
+        builder.ExportOutput(plant.get_state_output_port(self.rx90b), "rx90b.state")
+        builder.ExportOutput(plant.get_net_actuation_output_port(self.rx90b), "rx90b.net_actuation")
+        builder.ExportOutput(self.sensor.get_wrench_sensor_output_port(), "ft_sensor.wrench")
+        builder.ExportOutput(self.sensor.get_wrench_world_output_port(), "ft_sensor.wrench_world")
+        builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
+        builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
+        builder.ExportOutput(plant.get_reaction_forces_output_port(), "reaction_forces")
+        builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
+        builder.BuildInto(self)
+        self.set_name("station")
+
+    # -----------------------------------------------------------------------------------
+
+    def _set_servo_gains(self, scenario: Scenario) -> None:
+        """Per-joint PD tuned to a natural frequency with the joint's effective inertia.
+
+        The effective inertia is the mass-matrix diagonal (links, tool and reflected rotor
+        inertia) at the initial configuration; a critically damped second-order servo of
+        bandwidth w gives Kp = I w^2, Kd = 2 zeta I w.
+        """
+        plant = self.plant
+        context = plant.CreateDefaultContext()
+        plant.SetPositions(context, self.rx90b, np.radians(scenario.robot.initial_q_deg))
+        inertia = np.diag(plant.CalcMassMatrix(context))
+        w = 2.0 * np.pi * scenario.robot.servo_bandwidth_hz
+        zeta = scenario.robot.servo_damping_ratio
+        for a in plant.GetJointActuatorIndices(self.rx90b):
+            actuator = plant.get_joint_actuator(a)
+            i = actuator.joint().velocity_start()
+            actuator.set_controller_gains(
+                PdControllerGains(p=inertia[i] * w * w, d=2.0 * zeta * inertia[i] * w)
+            )
+
+    def _set_contact_material(self, scenario: Scenario) -> None:
+        """Applies the scenario's contact material to the tool's compliant geometry."""
+        env = scenario.environment
+        inspector = self.scene_graph.model_inspector()
+        source = self.plant.get_source_id()
+        friction = CoulombFriction(env.friction, env.friction)
+        for b in self.plant.GetBodyIndices(self.tool):
+            for gid in self.plant.GetCollisionGeometriesForBody(self.plant.get_body(b)):
+                props = ProximityProperties(inspector.GetProximityProperties(gid))
+                if props.HasProperty("hydroelastic", "hydroelastic_modulus"):
+                    props.UpdateProperty(
+                        "hydroelastic", "hydroelastic_modulus", env.contact_modulus_pa
+                    )
+                props.UpdateProperty("material", "relaxation_time", env.relaxation_time_s)
+                props.UpdateProperty("material", "coulomb_friction", friction)
+                self.scene_graph.AssignRole(source, gid, props, RoleAssign.kReplace)
+
+    def initial_positions(self) -> np.ndarray:
+        """The scenario's initial joint positions [rad]."""
+        return np.radians(self.scenario.robot.initial_q_deg)
+
+    def set_initial_state(self, root_context, q: np.ndarray | None = None) -> None:
+        """Puts the arm at rest at ``q`` (default: the scenario's) in a root context."""
+        q = self.initial_positions() if q is None else np.asarray(q, float)
+        plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
+        self.plant.SetPositions(plant_context, self.rx90b, q)
+        self.plant.SetVelocities(plant_context, self.rx90b, np.zeros(len(q)))
+
+
+def make_station(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
+    """Builds the station Diagram for a scenario (see the module docstring)."""
+    return Station(scenario, meshcat)
