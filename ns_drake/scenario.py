@@ -91,6 +91,7 @@ class EnvironmentConfig:
     surface_offset_m: float = _num(0.0, -0.05, 0.05, doc="surface shift along its normal")
     relaxation_time_s: float = _num(0.002, 0.0, 1.0)
     friction: float = _num(0.2, 0.0, 2.0)
+    point_stiffness_n_m: float = _num(1.0e4, 1.0, 1e9, doc="tool stiffness, point contact")
 
 
 @dataclass
@@ -116,6 +117,7 @@ class ControllerConfig:
     k_n_min: float = _num(1e-4, 0.0, 1.0, doc="guard on k_n [m^2/rad^2 scale]")
     integral_limit_ns: float = _num(200.0, 0.0, 1e6, doc="|integral of force error| [N s]")
     contact_threshold_n: float = _num(2.0, 0.0, 1000.0, doc="eq. 25 low-force threshold")
+    approach_speed_m_s: float = _num(0.01, 0.0, 1.0, lo_open=True, doc="out-of-contact cap")
     null_space_filter_s: float = _num(0.0, 0.0, 10.0, doc="PT1 on force-driven qdot")
     joint_speed_fraction: float = _num(0.5, 0.0, 1.0, lo_open=True)
 

@@ -198,19 +198,36 @@ class Station(Diagram):
             )
 
     def _set_contact_material(self, scenario: Scenario) -> None:
-        """Applies the scenario's contact material to the tool's compliant geometry."""
+        """Applies the scenario's contact material (modulus, damping, friction).
+
+        The hydroelastic modulus goes to whichever geometry of the pair is compliant.
+        """
         env = scenario.environment
         inspector = self.scene_graph.model_inspector()
         source = self.plant.get_source_id()
         friction = CoulombFriction(env.friction, env.friction)
-        for b in self.plant.GetBodyIndices(self.tool):
+        tool_bodies = set(self.plant.GetBodyIndices(self.tool))
+        bodies = list(tool_bodies)
+        if self.environment is not None:
+            bodies += list(self.plant.GetBodyIndices(self.environment))
+        for b in bodies:
             for gid in self.plant.GetCollisionGeometriesForBody(self.plant.get_body(b)):
                 props = ProximityProperties(inspector.GetProximityProperties(gid))
                 if props.HasProperty("hydroelastic", "hydroelastic_modulus"):
                     props.UpdateProperty(
                         "hydroelastic", "hydroelastic_modulus", env.contact_modulus_pa
                     )
-                props.UpdateProperty("material", "relaxation_time", env.relaxation_time_s)
+                # SAP adds the pair's relaxation times and an unset one counts as 0.1 s
+                # (far from the spring eq. 11 assumes): the tool carries the damping,
+                # the environment none.
+                on_tool = b in tool_bodies
+                props.UpdateProperty(
+                    "material", "relaxation_time", env.relaxation_time_s if on_tool else 0.0
+                )
+                if on_tool:
+                    props.UpdateProperty(
+                        "material", "point_contact_stiffness", env.point_stiffness_n_m
+                    )
                 props.UpdateProperty("material", "coulomb_friction", friction)
                 self.scene_graph.AssignRole(source, gid, props, RoleAssign.kReplace)
 

@@ -1,0 +1,181 @@
+"""The contact experiment (paper, "Evaluation of the contact control", Table 1) as a diagram.
+
+``build_contact_diagram(scenario)`` wires the station (femur replica on a tibia plateau,
+or a probe on a flat surface), the null-space contact controller and the task references
+(logo path and normal-force profile as PiecewisePolynomials) and logs what the paper
+measures. The controller knows the plateau's nominal frame K (origin at the nominal
+surface height, z along the normal) but not the surface itself: its height, shape,
+offset and stiffness are the station's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import Meshcat
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import Demultiplexer, MatrixGain, TrajectorySource
+
+from ns_drake.control.null_space import NullSpaceController, NullSpaceGains
+from ns_drake.kinematics import solve_ik
+from ns_drake.metrics import contact_metrics
+from ns_drake.runner import Logs
+from ns_drake.scenario import Scenario
+from ns_drake.station import Station, make_station
+from ns_drake.tasks import TaskTrajectories, make_contact_task
+
+# Contact task rows of [w; v] in K: attitude held (w_x, w_y, w_z) and the two in-plane
+# translations (v_x, v_y). Five rows on a six-joint arm leave exactly the one-dimensional
+# null space the normal force needs (the paper's "virtual redundancy").
+CONTACT_POSITION_AXES = (0, 1, 2, 3, 4)
+# The push direction: into the surface, -z of K (the force on the tool, n_f, is +z).
+CONTACT_FORCE_DIRECTIONS = ((0.0, 0.0, -1.0),)
+# The tool points down onto the surface: tool z = -world z.
+TOOL_DOWN = RollPitchYaw(np.pi, 0.0, 0.0).ToRotationMatrix()
+LOG_PERIOD_S = 0.002
+
+
+def task_frame(scenario: Scenario) -> RigidTransform:
+    """K: the surface's *nominal* frame (the controller does not know surface_offset_m)."""
+    return RigidTransform(np.asarray(scenario.environment.position_m, dtype=float))
+
+
+def make_task(scenario: Scenario) -> TaskTrajectories:
+    t = scenario.task
+    return make_contact_task(
+        speed_mm_s=t.speed_mm_s,
+        pause_s=t.pause_s,
+        t_start=t.lead_in_s,
+        f_min=t.force_min_n,
+        f_max=t.force_max_n,
+        f_contact=t.force_min_n,
+    )
+
+
+def make_controller(scenario: Scenario, station: Station, X_WK: RigidTransform):
+    """The controller selected by ``controller.kind`` on the contact task's axes."""
+    c = scenario.controller
+    if c.kind != "null_space":
+        raise NotImplementedError(f"controller.kind {c.kind!r} is not built yet")
+    return NullSpaceController(
+        plant=station.plant,
+        robot=station.rx90b,
+        tcp_frame=station.tcp_frame,
+        X_WK=X_WK,
+        position_axes=CONTACT_POSITION_AXES,
+        force_directions=CONTACT_FORCE_DIRECTIONS,
+        gains=NullSpaceGains.from_config(c),
+        priority=c.priority,
+        rate_hz=c.rate_hz,
+    )
+
+
+def start_configuration(station: Station, scenario: Scenario, X_WK, p_K: np.ndarray):
+    """Joint positions with the TCP at ``p_K`` (in K), tool pointing down."""
+    X_WT = RigidTransform(X_WK.rotation().multiply(TOOL_DOWN), X_WK.multiply(p_K))
+    return solve_ik(
+        station.plant, station.rx90b, station.tcp_frame, X_WT, station.initial_positions()
+    )
+
+
+@dataclass
+class ContactDiagram:
+    diagram: Diagram
+    station: Station
+    controller: NullSpaceController
+    task: TaskTrajectories
+    X_WK: RigidTransform
+    q0: np.ndarray
+    logs: Logs
+
+
+def build_contact_diagram(
+    scenario: Scenario,
+    meshcat: Meshcat | None = None,
+    task: TaskTrajectories | None = None,
+) -> ContactDiagram:
+    """Station + contact controller + references + logs, ready to simulate."""
+    task = make_task(scenario) if task is None else task
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_station(scenario, meshcat))
+    X_WK = task_frame(scenario)
+    controller = builder.AddNamedSystem("controller", make_controller(scenario, station, X_WK))
+
+    # Path [x, y] in K and its rate -> x_desired = [0; x, y, 0], xdot_desired = [0; xd, yd, 0].
+    path = builder.AddNamedSystem("path_reference", TrajectorySource(task.position, 1, True))
+    pick_x, pick_xdot = np.zeros((6, 4)), np.zeros((6, 4))
+    pick_x[3, 0] = pick_x[4, 1] = 1.0
+    pick_xdot[3, 2] = pick_xdot[4, 3] = 1.0
+    to_x = builder.AddNamedSystem("x_desired", MatrixGain(pick_x))
+    to_xdot = builder.AddNamedSystem("xdot_desired", MatrixGain(pick_xdot))
+    builder.Connect(path.get_output_port(), to_x.get_input_port())
+    builder.Connect(path.get_output_port(), to_xdot.get_input_port())
+    builder.Connect(to_x.get_output_port(), controller.get_x_desired_input_port())
+    builder.Connect(to_xdot.get_output_port(), controller.get_xdot_desired_input_port())
+    force = builder.AddNamedSystem("force_reference", TrajectorySource(task.force, 1, True))
+    split = builder.AddNamedSystem("force_split", Demultiplexer([1, 1]))
+    builder.Connect(force.get_output_port(), split.get_input_port())
+    builder.Connect(split.get_output_port(0), controller.get_f_desired_input_port())
+    builder.Connect(split.get_output_port(1), controller.get_fdot_desired_input_port())
+
+    builder.Connect(station.GetOutputPort("rx90b.state"), controller.get_robot_state_input_port())
+    builder.Connect(
+        station.GetOutputPort("ft_sensor.wrench_world"),
+        controller.get_wrench_measured_input_port(),
+    )
+    builder.Connect(
+        controller.get_desired_state_output_port(), station.GetInputPort("rx90b.desired_state")
+    )
+
+    logs = Logs()
+    logs.add(builder, "state", station.GetOutputPort("rx90b.state"), LOG_PERIOD_S)
+    logs.add(builder, "wrench_world", station.GetOutputPort("ft_sensor.wrench_world"), LOG_PERIOD_S)
+    logs.add(builder, "diagnostics", controller.get_diagnostics_output_port(), LOG_PERIOD_S)
+    logs.add(builder, "path_desired", path.get_output_port(), LOG_PERIOD_S)
+    logs.add(builder, "force_desired", force.get_output_port(), LOG_PERIOD_S)
+    diagram = builder.Build()
+    diagram.set_name("contact_experiment")
+
+    x0, y0 = task.position.value(0.0).ravel()
+    q0 = start_configuration(
+        station, scenario, X_WK, np.array([x0, y0, scenario.task.approach_gap_m])
+    )
+    return ContactDiagram(diagram, station, controller, task, X_WK, q0, logs)
+
+
+def tcp_positions_in_task_frame(cd: ContactDiagram, q: np.ndarray) -> np.ndarray:
+    """TCP positions in K for logged joint positions (N x 6) -> (N x 3)."""
+    plant = cd.station.plant
+    context = plant.CreateDefaultContext()
+    X_KW = cd.X_WK.inverse()
+    out = np.empty((len(q), 3))
+    for i, qi in enumerate(q):
+        plant.SetPositions(context, cd.station.rx90b, qi)
+        out[i] = X_KW.multiply(cd.station.tcp_frame.CalcPoseInWorld(context).translation())
+    return out
+
+
+def evaluate(cd: ContactDiagram, log: dict[str, np.ndarray]) -> dict:
+    """The paper's Table 1 measures over the logo path (from its start to its end).
+
+    Position error: in-plane Euclidean norm of (desired - actual TCP). Force error:
+    |f_d - f| with f the F/T sensor's compression reading (noisy, unfiltered: what a lab
+    logs), f = -d . F_tool_on_env along the push direction.
+    """
+    t = log["state_t"]
+    p_K = tcp_positions_in_task_frame(cd, log["state"][:, :6])
+    f = -(cd.X_WK.rotation().inverse().matrix() @ log["wrench_world"][:, :3].T)[2]
+    metrics = contact_metrics(
+        t,
+        log["path_desired"][:, :2],
+        p_K[:, :2],
+        log["force_desired"][:, 0],
+        f,
+        t_start=cd.task.t_task_start_s,
+        t_end=cd.task.t_task_end_s,
+    )
+    log["tcp_K"] = p_K
+    log["force_measured"] = f
+    return metrics

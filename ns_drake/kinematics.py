@@ -1,0 +1,57 @@
+"""Inverse kinematics for start poses: damped least squares on the plant's Jacobian.
+
+Scripts need a joint configuration that puts the TCP at a given pose (e.g. above the
+first point of the logo, tool pointing down). A few damped Newton steps from a seed are
+enough and deterministic; no optimizer is needed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame, JacobianWrtVariable, ModelInstanceIndex
+
+
+def solve_ik(
+    plant: MultibodyPlant,
+    robot: ModelInstanceIndex,
+    frame: Frame,
+    X_WF_desired: RigidTransform,
+    q_seed: np.ndarray,
+    *,
+    tolerance: float = 1e-9,
+    max_iterations: int = 200,
+    damping: float = 1e-3,
+) -> np.ndarray:
+    """Joint positions that put ``frame`` at ``X_WF_desired``.
+
+    Raises:
+        RuntimeError: when the pose is not reached (out of reach or beyond joint limits).
+    """
+    context = plant.CreateDefaultContext()
+    q = np.array(q_seed, dtype=float)
+    lo, hi = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    for _ in range(max_iterations):
+        plant.SetPositions(context, robot, q)
+        X_WF = frame.CalcPoseInWorld(context)
+        R_err = X_WF_desired.rotation().multiply(X_WF.rotation().inverse()).matrix()
+        w = 0.5 * np.array(
+            [R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0], R_err[1, 0] - R_err[0, 1]]
+        )
+        err = np.r_[w, X_WF_desired.translation() - X_WF.translation()]
+        if np.linalg.norm(err) < tolerance:
+            return q
+        J = plant.CalcJacobianSpatialVelocity(
+            context,
+            JacobianWrtVariable.kQDot,
+            frame,
+            np.zeros(3),
+            plant.world_frame(),
+            plant.world_frame(),
+        )
+        dq = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(6), err)
+        q = np.clip(q + dq, lo, hi)
+    raise RuntimeError(
+        f"solve_ik: pose not reached (residual {np.linalg.norm(err):.2e}); out of reach?"
+    )

@@ -1,0 +1,419 @@
+"""Tests of the contact experiment's generated models (femur replica, tibia plateau).
+
+Why: the paper's force-error peaks come from the geometry (two condyles on a curved, walled
+plateau), so the models must be what ns_drake.geometry documents: the committed files up to
+date, the plateau mesh a closed, outward-oriented surface that matches plateau_height, and,
+in a Drake simulation, the condyles' hydroelastic contact carrying the load on both
+compartments with the designed stiffness (~10 kN/m around 30 N, the paper's c).
+
+Run with ``pytest -s`` to see the measured penetration, stiffness and wall time.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import AddRigidHydroelasticProperties, Box, ProximityProperties
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    ExternallyAppliedSpatialForce,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import FixedOffsetFrame, PrismaticJoint
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource
+
+from ns_drake.geometry import (
+    FemurReplicaParams,
+    PlateauParams,
+    condyle_plane_depth,
+    femur_mass_properties,
+    femur_plane_depth,
+    femur_plane_stiffness,
+    femur_replica_sdf,
+    modulus_for_stiffness,
+    plateau_height,
+    plateau_mesh,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+MODELS = REPO / "models"
+CONTACT = MODELS / "contact"
+
+# Loads of the static tests [N] (total normal force on the femur, its weight included):
+# they bracket the paper's 30 N mid-range, so their secant approximates dF/ddepth at 30 N.
+LOADS_N = (20.0, 40.0)
+# The paper's contact stiffness c [N/m] that the default modulus is designed for.
+DESIGN_STIFFNESS = 10e3
+# Allowed deviation of a measured stiffness from the design value: the tessellated condyle
+# (128 tetrahedra) is ~2 % softer than the exact ellipsoid and a secant over 20-40 N differs
+# from the tangent at 30 N by ~1 %.
+STIFFNESS_TOL = 0.10
+# Plant settings of the station (design.md): 1 ms step, SAP or Lagged.
+TIME_STEP = 1e-3
+# Edge of the rigid cube whose top face is the flat plane of the held-femur test [m].
+PLANE_BOX_SIZE = 0.4
+# Settling: simulate in chunks until the femur is at rest, at most this long [s]. A free
+# femur's rocking mode (roll about the anterior-posterior axis, ~6 Hz) is lightly damped under
+# Lagged (~1 s to settle) and well damped under SAP (~0.1 s).
+SETTLE_CHUNK_S = 0.1
+SETTLE_MAX_S = 2.0
+# Rest: a rocking of this speed at 6 Hz moves the tips by < 10 um, i.e. < 0.1 N of force.
+REST_SPEED = 3e-4  # [m/s] and [rad/s]
+# The initial depth of the medial condyle is the closed-form equilibrium plus this offset
+# [m]: the tessellated condyle's faceted tip sits ~0.5 mm deeper than the exact ellipsoid at
+# equal force. A close start keeps the contact transient (and the test) short.
+TESSELLATION_DEPTH_OFFSET = 0.0005
+# Working region of the logo path (|x|, |y| bounds of the tcp) and the largest surface slope
+# allowed there: the compartments and ridge are gentle, the walls start outside.
+WORK_X, WORK_Y = 0.13, 0.09
+MAX_WORK_SLOPE = 0.25
+
+# Femur pointing down (tool axis = -world z): a half turn about y keeps body +y (medial) on
+# world +y, i.e. over the plateau's medial compartment.
+FEMUR_DOWN_RPY = (0.0, np.pi, 0.0)
+
+
+# --- generated files and mesh ---------------------------------------------------------------
+
+
+def test_generated_files_are_up_to_date():
+    result = subprocess.run(
+        [sys.executable, str(REPO / "scripts" / "make_contact_models.py"), "--check"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr
+
+
+def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    vertices, faces = [], []
+    for line in path.read_text().splitlines():
+        if line.startswith("v "):
+            vertices.append([float(t) for t in line.split()[1:4]])
+        elif line.startswith("f "):
+            faces.append([int(t.split("/")[0]) - 1 for t in line.split()[1:4]])
+    return np.array(vertices), np.array(faces)
+
+
+@pytest.fixture(scope="module")
+def obj_mesh() -> tuple[np.ndarray, np.ndarray]:
+    return _read_obj(CONTACT / PlateauParams().mesh_file)
+
+
+def test_mesh_is_watertight_and_outward(obj_mesh):
+    vertices, faces = obj_mesh
+    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    # Consistent orientation: every directed edge once, and its reverse exactly once.
+    assert len(np.unique(directed, axis=0)) == len(directed)
+    undirected, counts = np.unique(np.sort(directed, axis=1), axis=0, return_counts=True)
+    assert np.all(counts == 2), "every edge must be shared by exactly two faces"
+    assert len(undirected) * 2 == len(directed)
+    # No degenerate triangles (Drake rejects zero-area faces in some queries).
+    v0, v1, v2 = (vertices[faces[:, k]] for k in range(3))
+    cross = np.cross(v1 - v0, v2 - v0)
+    assert np.min(np.linalg.norm(cross, axis=1)) > 1e-9
+    # Outward normals: positive signed volume, equal to the heightfield's volume.
+    volume = np.sum(np.einsum("ij,ij->i", v0, np.cross(v1, v2))) / 6.0
+    p = PlateauParams()
+    xs = np.linspace(-p.length_x / 2, p.length_x / 2, 801)
+    ys = np.linspace(-p.width_y / 2, p.width_y / 2, 601)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    expected = np.trapezoid(np.trapezoid(plateau_height(X, Y) + p.bottom_depth, ys), xs)
+    assert volume > 0
+    assert volume == pytest.approx(expected, rel=1e-3)
+    # The top's normals point up (away from the body) wherever the surface is not a wall.
+    top = np.all(vertices[faces][:, :, 2] > -p.bottom_depth + 1e-9, axis=1)
+    assert np.all(cross[top, 2] > 0)
+
+
+def test_plateau_height_matches_mesh(obj_mesh):
+    vertices, _ = obj_mesh
+    p = PlateauParams()
+    top = vertices[vertices[:, 2] > -p.bottom_depth + 1e-9]
+    nx = round(p.length_x / p.grid_step) + 1
+    ny = round(p.width_y / p.grid_step) + 1
+    assert len(top) == nx * ny
+    # The OBJ stores micrometres.
+    np.testing.assert_allclose(plateau_height(top[:, 0], top[:, 1]), top[:, 2], atol=6e-7)
+    v_fn, f_fn = plateau_mesh(p)
+    assert v_fn.shape == vertices.shape and f_fn.shape == (len(obj_mesh[1]), 3)
+
+
+def test_plateau_shape():
+    p = PlateauParams()
+    # z = 0 is the mean depth of the two compartment centres; the medial one is deeper.
+    z_m, z_l = plateau_height(p.compartment_center_x, [p.medial_center_y, p.lateral_center_y])
+    assert z_m + z_l == pytest.approx(0.0, abs=1e-12)
+    assert z_m < z_l
+    # Dishes a few mm deep below the rim, a ridge between them.
+    rim = plateau_height(0.12, 0.0)
+    assert 0.002 < rim - z_m < 0.006 and 0.002 < rim - z_l < 0.006
+    assert plateau_height(0.0, 0.0) > max(z_m, z_l)
+    # Rising walls at every edge.
+    edges = plateau_height([p.length_x / 2, -p.length_x / 2, 0, 0], [0, 0, p.width_y / 2, 0])
+    assert np.all(edges[:3] - rim == pytest.approx(p.wall_height, abs=1e-4))
+    # Gentle and smooth where the logo is driven: bounded slope, no steps between grid cells.
+    xs = np.linspace(-WORK_X - 0.03, WORK_X + 0.03, 321)
+    ys = np.linspace(-WORK_Y - 0.02, WORK_Y + 0.02, 221)
+    Z = plateau_height(*np.meshgrid(xs, ys, indexing="ij"))
+    gx, gy = np.gradient(Z, xs, ys)
+    assert np.max(np.hypot(gx, gy)) < MAX_WORK_SLOPE
+
+
+def test_femur_frames_and_mass():
+    p = FemurReplicaParams()
+    mass, com, inertia = femur_mass_properties(p)
+    assert mass == p.mass
+    assert 0.0 < com[2] < p.tcp[2]
+    eig = np.linalg.eigvalsh(inertia)
+    assert np.all(eig > 0) and eig[2] <= eig[0] + eig[1]  # Triangle inequality.
+    # tcp: midpoint of the distal-most points, the lateral condyle shorter.
+    c = p.condyle_semi_axes[2]
+    assert p.tcp[2] == pytest.approx(
+        p.medial_condyle_center_z + c - p.lateral_condyle_shortening / 2
+    )
+    np.testing.assert_allclose(p.tcp[:2], 0.0)
+
+
+def test_default_modulus_matches_design_rule():
+    """The SDF's modulus is the closed-form choice for 10 kN/m at 30 N (rounded)."""
+    p = FemurReplicaParams()
+    assert p.hydroelastic_modulus == pytest.approx(
+        modulus_for_stiffness(DESIGN_STIFFNESS, 30.0, p), rel=0.01
+    )
+    assert femur_plane_stiffness(30.0, p) == pytest.approx(DESIGN_STIFFNESS, rel=0.01)
+
+
+# --- Drake simulations ---------------------------------------------------------------------
+
+
+def _load_models(plant, *, with_plateau: bool, femur=None):
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(MODELS / "package.xml"))
+    if femur is None:
+        parser.AddModels(str(CONTACT / "femur_replica.sdf"))
+    else:  # The station's route for an overridden modulus: SDF text from the same generator.
+        parser.AddModelsFromString(femur_replica_sdf(femur), "sdf")
+    if with_plateau:
+        parser.AddModels(str(CONTACT / "tibia_plateau.sdf"))
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("tibia_plateau"))
+
+
+def _free_start_pose(femur: FemurReplicaParams, R_down, depth: float):
+    """Pose with the tcp over the origin and both condyle tips ``depth`` below the surface.
+
+    The free femur rolls (about world x, through the contact) until both condyles carry load;
+    starting there avoids a slowly decaying rocking transient.
+    """
+    c = femur.condyle_semi_axes[2]
+    tips = [
+        centre + [0.0, 0.0, c] - femur.tcp for centre in (femur.medial_center, femur.lateral_center)
+    ]
+
+    def clearance(roll: float):  # Surface height minus tip height per tip, and R_WB.
+        R = RollPitchYaw(roll, 0.0, 0.0).ToRotationMatrix().multiply(R_down)
+        p = [R.multiply(t) for t in tips]
+        return np.array([float(plateau_height(q[0], q[1])) - q[2] for q in p]), R
+
+    def imbalance(roll: float) -> float:
+        gap, _ = clearance(roll)
+        return gap[0] - gap[1]
+
+    lo, hi = -0.2, 0.2  # [rad] bracket of the roll that levels the two clearances.
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if np.sign(imbalance(mid)) == np.sign(imbalance(lo)) else (lo, mid)
+    gap, R = clearance(0.5 * (lo + hi))
+    p_tcp = np.array([0.0, 0.0, gap[0] - depth])
+    return RigidTransform(R, p_tcp - R.multiply(femur.tcp))
+
+
+def _press(approximation: str, loads, *, held_on_plane: bool):
+    """Press the femur (tool axis down) with each total load; return rest results per load.
+
+    held_on_plane=False: free femur on the plateau, load applied at the tcp.
+    held_on_plane=True: femur on a prismatic z joint (orientation held like on the robot)
+    over a rigid flat box whose top is at z = 0.
+    """
+    femur = FemurReplicaParams()
+    config = MultibodyPlantConfig(time_step=TIME_STEP, discrete_contact_approximation=approximation)
+    results = []
+    for load in loads:
+        builder = DiagramBuilder()
+        plant, _ = AddMultibodyPlant(config, builder)
+        _load_models(plant, with_plateau=not held_on_plane)
+        body = plant.GetBodyByName("femur_replica")
+        R_down = RollPitchYaw(*FEMUR_DOWN_RPY).ToRotationMatrix()
+        if held_on_plane:
+            props = ProximityProperties()
+            AddRigidHydroelasticProperties(props)
+            props.AddProperty("material", "relaxation_time", 0.0)
+            plant.RegisterCollisionGeometry(
+                plant.world_body(),
+                RigidTransform([0, 0, -PLANE_BOX_SIZE / 2]),
+                Box(PLANE_BOX_SIZE, PLANE_BOX_SIZE, PLANE_BOX_SIZE),
+                "plane",
+                props,
+            )
+            # A prismatic joint keeps its child frame aligned with the parent (world): use a
+            # femur frame that is world-aligned when the femur points down.
+            aligned = plant.AddFrame(
+                FixedOffsetFrame(
+                    "world_aligned", body.body_frame(), RigidTransform(R_down.inverse())
+                )
+            )
+            plant.AddJoint(PrismaticJoint("lift", plant.world_frame(), aligned, [0.0, 0.0, 1.0]))
+        plant.Finalize()
+        gravity = -plant.gravity_field().gravity_vector()[2]
+        force = ExternallyAppliedSpatialForce()
+        force.body_index = body.index()
+        force.p_BoBq_B = femur.tcp
+        force.F_Bq_W = SpatialForce([0.0, 0.0, 0.0], [0.0, 0.0, -(load - femur.mass * gravity)])
+        source = builder.AddSystem(ConstantValueSource(AbstractValue.Make([force])))
+        builder.Connect(source.get_output_port(), plant.get_applied_spatial_force_input_port())
+        diagram = builder.Build()
+        simulator = Simulator(diagram)
+        context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+
+        # Start near equilibrium: held, the condyles share the load as on a plane; free, the
+        # femur rolls until they carry about half each.
+        if held_on_plane:
+            depth = femur_plane_depth(load, femur)
+        else:
+            depth = condyle_plane_depth(
+                load / 2, femur.hydroelastic_modulus, femur.condyle_semi_axes
+            )
+        depth += TESSELLATION_DEPTH_OFFSET
+        if held_on_plane:
+            tip_m_W = R_down.multiply(femur.medial_center + [0.0, 0.0, femur.condyle_semi_axes[2]])
+            plant.GetJointByName("lift").set_translation(context, -depth - tip_m_W[2])
+        else:
+            plant.SetFreeBodyPose(context, body, _free_start_pose(femur, R_down, depth))
+
+        simulator.Initialize()
+        start = time.perf_counter()
+        while True:
+            simulator.AdvanceTo(simulator.get_context().get_time() + SETTLE_CHUNK_S)
+            V = plant.EvalBodySpatialVelocityInWorld(context, body)
+            speed = max(np.abs(V.translational()).max(), np.abs(V.rotational()).max())
+            if speed < REST_SPEED or simulator.get_context().get_time() >= SETTLE_MAX_S:
+                break
+        wall = time.perf_counter() - start
+        sim_time = simulator.get_context().get_time()
+
+        contacts = plant.get_contact_results_output_port().Eval(context)
+        infos = [
+            contacts.hydroelastic_contact_info(i)
+            for i in range(contacts.num_hydroelastic_contacts())
+        ]
+        # F_Ac_W acts on the body of the surface's geometry M; flip it where M is not the femur.
+        femur_ids = set(plant.GetCollisionGeometriesForBody(body))
+        force_on_femur = sum(
+            (
+                (1.0 if i.contact_surface().id_M() in femur_ids else -1.0)
+                * i.F_Ac_W().translational()
+                for i in infos
+            ),
+            np.zeros(3),
+        )
+        X_WB = plant.EvalBodyPoseInWorld(context, body)
+        depths = []
+        for centre in (femur.medial_center, femur.lateral_center):
+            tip_W = X_WB.multiply(centre + [0.0, 0.0, femur.condyle_semi_axes[2]])
+            ground = 0.0 if held_on_plane else float(plateau_height(tip_W[0], tip_W[1]))
+            depths.append(ground - tip_W[2])
+        results.append(
+            dict(
+                load=load,
+                speed=speed,
+                n_surfaces=contacts.num_hydroelastic_contacts(),
+                n_point=contacts.num_point_pair_contacts(),
+                force_on_femur_W=force_on_femur,
+                centroids=[i.contact_surface().centroid() for i in infos],
+                faces=sum(i.contact_surface().num_faces() for i in infos),
+                tcp_z=X_WB.multiply(femur.tcp)[2],
+                depths=depths,
+                wall_per_sim_s=wall / sim_time,
+                sim_time=sim_time,
+            )
+        )
+    return results
+
+
+def _secant_stiffness(results) -> float:
+    (lo, hi) = results
+    return (hi["load"] - lo["load"]) / (lo["tcp_z"] - hi["tcp_z"])
+
+
+def _report(title: str, results) -> None:
+    print(f"\n{title}")
+    for r in results:
+        print(
+            f"  load {r['load']:.0f} N: contact force {r['force_on_femur_W'][2]:.3f} N, "
+            f"{r['n_surfaces']} surfaces ({r['faces']} faces), depth medial/lateral "
+            f"{r['depths'][0] * 1e3:.2f}/{r['depths'][1] * 1e3:.2f} mm, "
+            f"settled in {r['sim_time']:.1f} s, wall {r['wall_per_sim_s']:.1f} s per simulated s"
+        )
+    print(f"  secant stiffness {_secant_stiffness(results) / 1e3:.2f} kN/m")
+
+
+@pytest.mark.parametrize("approximation", ["sap", "lagged"])
+def test_free_femur_rests_on_both_compartments(approximation):
+    results = _press(approximation, LOADS_N, held_on_plane=False)
+    _report(f"free femur on the plateau ({approximation})", results)
+    p = PlateauParams()
+    for r in results:
+        assert r["speed"] < REST_SPEED, "the femur did not come to rest"
+        assert r["n_point"] == 0
+        # Two hydroelastic surfaces: one per condyle, each in its compartment.
+        assert r["n_surfaces"] == 2
+        ys = sorted(c[1] for c in r["centroids"])
+        assert abs(ys[0] - p.lateral_center_y) < p.compartment_sigma_y
+        assert abs(ys[1] - p.medial_center_y) < p.compartment_sigma_y
+        # At rest the contact force balances the load.
+        f = r["force_on_femur_W"]
+        assert f[2] == pytest.approx(r["load"], rel=0.01)
+        assert np.hypot(f[0], f[1]) < 0.01 * r["load"]
+        assert all(0.0 < d < FemurReplicaParams().condyle_semi_axes[2] for d in r["depths"])
+    assert _secant_stiffness(results) == pytest.approx(DESIGN_STIFFNESS, rel=2 * STIFFNESS_TOL)
+
+
+def test_held_femur_on_plane_has_design_stiffness():
+    """Orientation held like on the robot, on a flat rigid plane: dF/ddepth ~ c at 30 N."""
+    results = _press("sap", LOADS_N, held_on_plane=True)
+    _report("held femur on a plane (sap)", results)
+    for r in results:
+        assert r["speed"] < REST_SPEED
+        assert r["n_surfaces"] == 2
+        assert r["force_on_femur_W"][2] == pytest.approx(r["load"], rel=0.01)
+    assert _secant_stiffness(results) == pytest.approx(DESIGN_STIFFNESS, rel=STIFFNESS_TOL)
+
+
+def test_modulus_override_through_sdf_text():
+    """A station can load the generated SDF text with another modulus (no file needed)."""
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=TIME_STEP), builder)
+    femur = dataclasses.replace(FemurReplicaParams(), hydroelastic_modulus=3.0e5)
+    _load_models(plant, with_plateau=True, femur=femur)
+    plant.Finalize()
+    inspector = scene_graph.model_inspector()
+    for gid in plant.GetCollisionGeometriesForBody(plant.GetBodyByName("femur_replica")):
+        props = inspector.GetProximityProperties(gid)
+        assert props.GetProperty("hydroelastic", "hydroelastic_modulus") == 3.0e5
+    tcp = plant.GetFrameByName("tcp")
+    np.testing.assert_allclose(
+        tcp.GetFixedPoseInBodyFrame().translation(), FemurReplicaParams().tcp, atol=1e-12
+    )
