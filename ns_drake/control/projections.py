@@ -7,9 +7,11 @@ without Drake. Equation numbers refer to the paper.
 Conventions: a Jacobian ``J`` maps joint velocities (n) to task velocities (m). The
 identity-weighted pseudo-inverse of eq. 2 is ``J^T (J J^T)^-1``: it is exact for full row
 rank and is computed with a Cholesky solve of the small m x m Gram matrix instead of an
-SVD (cheaper and exact where the SVD pseudo-inverse is). Near a singularity a damping term
-``lambda^2 I`` is added to the Gram matrix (damped least squares), which keeps every output
-finite and bounded by ``|x| / (2 lambda)``.
+SVD (several times cheaper). Solving the Gram matrix squares the condition number kappa,
+so its rounding error is ~eps kappa^2 instead of the SVD's eps kappa: 2e-10 at the
+kappa = 1e3 where damping starts (``pinv``), ample for control. Near a singularity a
+damping term ``lambda^2 I`` is added to the Gram matrix (damped least squares), which
+keeps every output finite and bounded by ``|x| / sigma_min``.
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ def selection_matrix(axes: Sequence[int], dim: int = 6) -> np.ndarray:
 
 def complement_selection(axes: Sequence[int], dim: int = 6) -> np.ndarray:
     """The selection of every axis not in ``axes`` (S_f = I - S_x in the paper's words)."""
+    selection_matrix(axes, dim)  # Same validation: no repeats, each axis in [0, dim).
     return selection_matrix([a for a in range(dim) if a not in set(axes)], dim)
 
 
@@ -70,6 +73,11 @@ def damped_pinv(J: np.ndarray, damping: float = 0.0) -> np.ndarray:
     try:
         L = np.linalg.cholesky(G)
     except np.linalg.LinAlgError:
+        return np.linalg.pinv(J)
+    pivots = np.diag(L)
+    if damping == 0.0 and pivots.min() < 1e-7 * pivots.max():
+        # Cholesky may "succeed" on rounding noise of a singular Gram matrix; the result
+        # would not be the minimum-norm inverse. sigma_min/sigma_max < 1e-7: use the SVD.
         return np.linalg.pinv(J)
     # J^T G^-1 = (G^-1 J)^T; two triangular solves of L L^T X = J.
     X = np.linalg.solve(L.T, np.linalg.solve(L, J))
