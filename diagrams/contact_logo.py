@@ -72,8 +72,10 @@ def plot_contact(out: Path, log: dict[str, np.ndarray], t_start: float) -> None:
     import matplotlib.pyplot as plt
 
     t = log["state_t"]
-    p_d, p = log["path_desired"][:, :2] * 1e3, log["tcp_K"] * 1e3
+    p_d, p = log["pose_desired"][:, :2] * 1e3, log["tcp_K"] * 1e3
     task = t >= t_start
+    if task.sum() < 2:  # A run shorter than the lead-in: plot the whole run instead.
+        task = np.ones_like(t, dtype=bool)
     fig, axes = plt.subplots(2, 1, figsize=(8, 7), gridspec_kw={"height_ratios": [2, 1]})
     axes[0].plot(p_d[task, 0], p_d[task, 1], "k--", lw=1.2, label="task trajectory $s_{xy}$")
     axes[0].plot(p[task, 0], p[task, 1], "C0", lw=1.0, label="actual")

@@ -16,7 +16,6 @@ import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Demultiplexer, MatrixGain, TrajectorySource
 
 from ns_drake.control.null_space import NullSpaceController, NullSpaceGains
 from ns_drake.kinematics import solve_ik
@@ -25,6 +24,12 @@ from ns_drake.runner import Logs
 from ns_drake.scenario import Scenario
 from ns_drake.station import Station, make_station
 from ns_drake.tasks import TaskTrajectories, make_contact_task
+from ns_drake.wiring import (
+    add_force_reference,
+    add_pose_reference,
+    add_standard_logs,
+    connect_controller,
+)
 
 # Contact task rows of [w; v] in K: attitude held (w_x, w_y, w_z) and the two in-plane
 # translations (v_x, v_y). Five rows on a six-joint arm leave exactly the one-dimensional
@@ -34,7 +39,6 @@ CONTACT_POSITION_AXES = (0, 1, 2, 3, 4)
 CONTACT_FORCE_DIRECTIONS = ((0.0, 0.0, -1.0),)
 # The tool points down onto the surface: tool z = -world z.
 TOOL_DOWN = RollPitchYaw(np.pi, 0.0, 0.0).ToRotationMatrix()
-LOG_PERIOD_S = 0.002
 
 
 def task_frame(scenario: Scenario) -> RigidTransform:
@@ -103,38 +107,14 @@ def build_contact_diagram(
     X_WK = task_frame(scenario)
     controller = builder.AddNamedSystem("controller", make_controller(scenario, station, X_WK))
 
-    # Path [x, y] in K and its rate -> x_desired = [0; x, y, 0], xdot_desired = [0; xd, yd, 0].
-    path = builder.AddNamedSystem("path_reference", TrajectorySource(task.position, 1, True))
-    pick_x, pick_xdot = np.zeros((6, 4)), np.zeros((6, 4))
-    pick_x[3, 0] = pick_x[4, 1] = 1.0
-    pick_xdot[3, 2] = pick_xdot[4, 3] = 1.0
-    to_x = builder.AddNamedSystem("x_desired", MatrixGain(pick_x))
-    to_xdot = builder.AddNamedSystem("xdot_desired", MatrixGain(pick_xdot))
-    builder.Connect(path.get_output_port(), to_x.get_input_port())
-    builder.Connect(path.get_output_port(), to_xdot.get_input_port())
-    builder.Connect(to_x.get_output_port(), controller.get_x_desired_input_port())
-    builder.Connect(to_xdot.get_output_port(), controller.get_xdot_desired_input_port())
-    force = builder.AddNamedSystem("force_reference", TrajectorySource(task.force, 1, True))
-    split = builder.AddNamedSystem("force_split", Demultiplexer([1, 1]))
-    builder.Connect(force.get_output_port(), split.get_input_port())
-    builder.Connect(split.get_output_port(0), controller.get_f_desired_input_port())
-    builder.Connect(split.get_output_port(1), controller.get_fdot_desired_input_port())
-
-    builder.Connect(station.GetOutputPort("rx90b.state"), controller.get_robot_state_input_port())
-    builder.Connect(
-        station.GetOutputPort("ft_sensor.wrench_world"),
-        controller.get_wrench_measured_input_port(),
-    )
-    builder.Connect(
-        controller.get_desired_state_output_port(), station.GetInputPort("rx90b.desired_state")
-    )
-
-    logs = Logs()
-    logs.add(builder, "state", station.GetOutputPort("rx90b.state"), LOG_PERIOD_S)
-    logs.add(builder, "wrench_world", station.GetOutputPort("ft_sensor.wrench_world"), LOG_PERIOD_S)
-    logs.add(builder, "diagnostics", controller.get_diagnostics_output_port(), LOG_PERIOD_S)
-    logs.add(builder, "path_desired", path.get_output_port(), LOG_PERIOD_S)
-    logs.add(builder, "force_desired", force.get_output_port(), LOG_PERIOD_S)
+    # The path [x, y] goes to the in-plane position rows of x_desired = [theta; p] in K;
+    # theta = 0 holds the start attitude.
+    selection = np.zeros((6, 2))
+    selection[3, 0] = selection[4, 1] = 1.0
+    path = add_pose_reference(builder, task.position, selection, controller, "path_reference")
+    force = add_force_reference(builder, task.force, controller)
+    connect_controller(builder, station, controller)
+    logs = add_standard_logs(builder, station, controller, path, force)
     diagram = builder.Build()
     diagram.set_name("contact_experiment")
 
@@ -169,7 +149,7 @@ def evaluate(cd: ContactDiagram, log: dict[str, np.ndarray]) -> dict:
     f = -(cd.X_WK.rotation().inverse().matrix() @ log["wrench_world"][:, :3].T)[2]
     metrics = contact_metrics(
         t,
-        log["path_desired"][:, :2],
+        log["pose_desired"][:, :2],
         p_K[:, :2],
         log["force_desired"][:, 0],
         f,

@@ -52,6 +52,7 @@ __all__ = [
     "PlateauParams",
     "plateau_height",
     "plateau_mesh",
+    "heightfield_mesh",
     "mesh_to_obj",
     "femur_replica_sdf",
     "tibia_plateau_sdf",
@@ -248,20 +249,20 @@ def _grid_counts(p: PlateauParams) -> tuple[int, int]:
     return nx, ny
 
 
-def plateau_mesh(params: PlateauParams | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Closed, outward-oriented triangle mesh of the plateau: (vertices (N, 3), faces (M, 3)).
+def heightfield_mesh(
+    xs: np.ndarray, ys: np.ndarray, heights: np.ndarray, z_bottom: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Closed, outward-oriented triangle mesh of a heightfield slab: (vertices, faces).
 
-    Heightfield top on a regular grid, vertical side walls down to a flat bottom, and the
-    bottom fanned from a centre vertex (a fan from a corner would create zero-area triangles
-    along the two sides that meet at that corner). Faces are counter-clockwise seen from
-    outside, 0-based indices.
+    ``heights[i, j]`` is the top surface at (xs[i], ys[j]) on a regular grid; the slab has
+    vertical side walls down to a flat bottom at ``z_bottom``, fanned from a vertex at the
+    grid's centre (a fan from a corner would create zero-area triangles along the two sides
+    that meet at that corner). Faces are counter-clockwise seen from outside, 0-based.
+    Shared by the contact experiment's plateau and the knee's tibial plateau.
     """
-    p = params or PlateauParams()
-    nx, ny = _grid_counts(p)
-    xs = np.linspace(-0.5 * p.length_x, 0.5 * p.length_x, nx)
-    ys = np.linspace(-0.5 * p.width_y, 0.5 * p.width_y, ny)
+    nx, ny = len(xs), len(ys)
     X, Y = np.meshgrid(xs, ys, indexing="ij")
-    top = np.column_stack([X.ravel(), Y.ravel(), plateau_height(X, Y, p).ravel()])
+    top = np.column_stack([X.ravel(), Y.ravel(), np.asarray(heights, dtype=float).ravel()])
 
     def t(i, j):
         return i * ny + j
@@ -285,11 +286,11 @@ def plateau_mesh(params: PlateauParams | None = None) -> tuple[np.ndarray, np.nd
     )
     ring_top = np.array([t(ii, jj) for ii, jj in ring])
     n_top = len(top)
-    z_bottom = -p.bottom_depth
     bottom = np.column_stack([top[ring_top, 0], top[ring_top, 1], np.full(len(ring), z_bottom)])
     ring_bot = n_top + np.arange(len(ring))
     centre = n_top + len(ring)
-    vertices = np.vstack([top, bottom, [[0.0, 0.0, z_bottom]]])
+    centre_xy = [0.5 * (xs[0] + xs[-1]), 0.5 * (ys[0] + ys[-1])]
+    vertices = np.vstack([top, bottom, [[*centre_xy, z_bottom]]])
 
     ta, tb = ring_top, np.roll(ring_top, -1)
     ba, bb = ring_bot, np.roll(ring_bot, -1)
@@ -297,6 +298,20 @@ def plateau_mesh(params: PlateauParams | None = None) -> tuple[np.ndarray, np.nd
     bottom_faces = np.column_stack([np.full(len(ring), centre), bb, ba])
     faces = np.vstack([top_faces, side_faces, bottom_faces]).astype(np.int64)
     return vertices, faces
+
+
+def plateau_mesh(params: PlateauParams | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Closed, outward-oriented triangle mesh of the plateau: (vertices (N, 3), faces (M, 3)).
+
+    Heightfield top on a regular grid, vertical side walls down to a flat bottom (see
+    ``heightfield_mesh``). Faces are counter-clockwise seen from outside, 0-based indices.
+    """
+    p = params or PlateauParams()
+    nx, ny = _grid_counts(p)
+    xs = np.linspace(-0.5 * p.length_x, 0.5 * p.length_x, nx)
+    ys = np.linspace(-0.5 * p.width_y, 0.5 * p.width_y, ny)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    return heightfield_mesh(xs, ys, plateau_height(X, Y, p), -p.bottom_depth)
 
 
 def mesh_to_obj(vertices: np.ndarray, faces: np.ndarray, header: str = "") -> str:

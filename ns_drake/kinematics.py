@@ -35,11 +35,10 @@ def solve_ik(
     for _ in range(max_iterations):
         plant.SetPositions(context, robot, q)
         X_WF = frame.CalcPoseInWorld(context)
-        R_err = X_WF_desired.rotation().multiply(X_WF.rotation().inverse()).matrix()
-        w = 0.5 * np.array(
-            [R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0], R_err[1, 0] - R_err[0, 1]]
-        )
-        err = np.r_[w, X_WF_desired.translation() - X_WF.translation()]
+        # The full rotation vector (not the small-angle vee of R - R^T, which vanishes at
+        # 180 deg and would accept a flipped tool as converged).
+        aa = X_WF_desired.rotation().multiply(X_WF.rotation().inverse()).ToAngleAxis()
+        err = np.r_[aa.axis() * aa.angle(), X_WF_desired.translation() - X_WF.translation()]
         if np.linalg.norm(err) < tolerance:
             return q
         J = plant.CalcJacobianSpatialVelocity(

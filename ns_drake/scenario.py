@@ -12,6 +12,7 @@ with one line that names the dotted key and the allowed range.
 import copy
 import dataclasses
 import math
+import re
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,6 +22,36 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 DEFAULT_SCENARIOS = Path(__file__).parent / "scenarios" / "default.yaml"
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader with YAML 1.2 floats: ``1e7`` and ``2.5e5`` are numbers.
+
+    PyYAML follows YAML 1.1, where a float needs a dot (``1.0e7``); Drake's own YAML
+    reader and users expect 1.2, so the float pattern is replaced.
+    """
+
+
+_Loader.yaml_implicit_resolvers = {
+    k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:float"]
+    for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def _yaml_load(text: str) -> Any:
+    return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass.
 
 
 class ScenarioError(ValueError):
@@ -257,7 +288,7 @@ def _read_yaml(path: Path) -> Any:
     except OSError as e:
         raise ScenarioError(f"scenario file {path}: cannot be read ({e.strerror})") from None
     try:
-        return yaml.safe_load(text)
+        return _yaml_load(text)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark else ""
@@ -280,15 +311,9 @@ def _apply_override(data: dict[str, Any], assignment: str) -> None:
     if not sep or not key:
         raise ScenarioError(f"--set {assignment!r}: expected key=value with a dotted key")
     try:
-        value = yaml.safe_load(text) if text.strip() else ""
+        value = _yaml_load(text) if text.strip() else ""
     except yaml.YAMLError:
         raise ScenarioError(f"{key}: value {text!r} is not valid YAML") from None
-    if isinstance(value, str):
-        # YAML 1.1 reads "1e7" as a string; on a command line it means a number.
-        try:
-            value = float(value)
-        except ValueError:
-            pass
     parts = key.split(".")
     node: Any = data
     cls: Any = Scenario

@@ -30,6 +30,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
     CoulombFriction,
+    ExternallyAppliedSpatialForceMultiplexer,
     MultibodyPlant,
     MultibodyPlantConfig,
 )
@@ -56,7 +57,12 @@ _SETUPS = {
         "package://ns_drake_models/contact/femur_replica.sdf",
         "package://ns_drake_models/contact/tibia_plateau.sdf",
     ),
+    "knee": (
+        "package://ns_drake_models/knee/femur.sdf",
+        "package://ns_drake_models/knee/tibia.sdf",
+    ),
 }
+LIGAMENT_NAMES = ("acl", "pcl", "mcl", "lcl")
 
 
 def make_parser(plant: MultibodyPlant) -> Parser:
@@ -159,11 +165,32 @@ class Station(Diagram):
             plant.get_state_output_port(self.rx90b), self.sensor.get_robot_state_input_port()
         )
 
+        # External forces: the knee's ligaments and whatever a user adds join in a
+        # multiplexer, so neither has to know about the other.
+        self.ligaments = None
+        if env.kind == "knee":
+            self.ligaments = builder.AddNamedSystem("ligaments", self._make_ligaments(scenario))
+            builder.Connect(
+                plant.get_state_output_port(), self.ligaments.GetInputPort("plant_state")
+            )
+            forces = builder.AddNamedSystem(
+                "applied_forces", ExternallyAppliedSpatialForceMultiplexer(2)
+            )
+            builder.Connect(
+                self.ligaments.GetOutputPort("spatial_forces"), forces.get_input_port(0)
+            )
+            builder.Connect(forces.get_output_port(), plant.get_applied_spatial_force_input_port())
+            builder.ExportInput(forces.get_input_port(1), "applied_spatial_force")
+            builder.ExportOutput(self.ligaments.GetOutputPort("ligament_state"), "ligaments.state")
+        else:
+            builder.ExportInput(
+                plant.get_applied_spatial_force_input_port(), "applied_spatial_force"
+            )
+
         if meshcat is not None:
             AddDefaultVisualization(builder, meshcat=meshcat)
 
         builder.ExportInput(plant.get_desired_state_input_port(self.rx90b), "rx90b.desired_state")
-        builder.ExportInput(plant.get_applied_spatial_force_input_port(), "applied_spatial_force")
         builder.ExportOutput(plant.get_state_output_port(self.rx90b), "rx90b.state")
         builder.ExportOutput(plant.get_net_actuation_output_port(self.rx90b), "rx90b.net_actuation")
         builder.ExportOutput(self.sensor.get_wrench_sensor_output_port(), "ft_sensor.wrench")
@@ -231,6 +258,46 @@ class Station(Diagram):
                 props.UpdateProperty("material", "coulomb_friction", friction)
                 self.scene_graph.AssignRole(source, gid, props, RoleAssign.kReplace)
 
+    def _make_ligaments(self, scenario: Scenario):
+        """Rope ligaments between the femur's knee frame and the tibia (its body frame).
+
+        Insertion points are in the knee frames, which coincide at 0 deg flexion (the
+        reference pose), so each slack length follows from the reference strain.
+        """
+        from ns_drake.ligaments import (
+            BlankevoortLigaments,
+            LigamentSpec,
+            slack_length_from_reference_strain,
+        )
+
+        specs = []
+        for name in LIGAMENT_NAMES:
+            cfg = getattr(scenario.ligaments, name)
+            p_f, p_t = np.asarray(cfg.femur_insertion_m), np.asarray(cfg.tibia_insertion_m)
+            reference_length = float(np.linalg.norm(p_t - p_f))
+            if reference_length <= 1e-6:
+                raise ValueError(f"ligaments.{name}: insertion points coincide")
+            specs.append(
+                LigamentSpec(
+                    name=name,
+                    stiffness_n=cfg.stiffness_n,
+                    slack_length_m=slack_length_from_reference_strain(
+                        reference_length, cfg.reference_strain
+                    ),
+                    damping_ns=cfg.damping_ns,
+                    p_femur=p_f,
+                    p_tibia=p_t,
+                    enabled=cfg.enabled,
+                )
+            )
+        tibia = self.plant.get_body(self.plant.GetBodyIndices(self.environment)[0])
+        return BlankevoortLigaments(
+            plant=self.plant,
+            femur_frame=self.plant.GetFrameByName("knee_center", self.tool),
+            tibia_frame=tibia.body_frame(),
+            ligaments=specs,
+        )
+
     def initial_positions(self) -> np.ndarray:
         """The scenario's initial joint positions [rad]."""
         return np.radians(self.scenario.robot.initial_q_deg)
@@ -241,6 +308,12 @@ class Station(Diagram):
         plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
         self.plant.SetPositions(plant_context, self.rx90b, q)
         self.plant.SetVelocities(plant_context, self.rx90b, np.zeros(len(q)))
+        # An unconnected force input means "no extra forces" (the multiplexer of the knee
+        # station would otherwise refuse to evaluate).
+        station_context = self.GetMyMutableContextFromRoot(root_context)
+        port = self.GetInputPort("applied_spatial_force")
+        if not port.HasValue(station_context):
+            port.FixValue(station_context, port.Allocate())  # An empty list, typed.
 
 
 def make_station(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:

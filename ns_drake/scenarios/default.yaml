@@ -60,3 +60,55 @@ contact_logo:
     force_min_n: 10.0
     force_max_n: 50.0
     approach_gap_m: 0.008
+
+# The paper's knee experiment (Tables 2-3): femur replica on a fixed tibia tied by rope
+# ligaments, flexion 0 -> 11.5 -> 0 deg at 2.75 deg/s peak, 3-D force 10-30 N per axis,
+# the paper's gains (PT1 0.1 s, c 250 kN/m, d 20, T 0.2 s) at 4 kHz.
+# Ligaments: Blankevoort law, stiffness per unit strain from the Lenhart 2015 knee model;
+# reference strains at 0 deg: ACL and collaterals taut, PCL slack in extension.
+# Insertions in the knee frames [m] (ns_drake/knee_geometry.py LIGAMENT_INSERTIONS).
+knee_flexion:
+  <<: *common
+  duration_s: 0.0
+  environment:
+    kind: knee
+    position_m: [0.55, 0.0, 0.35]
+    contact_modulus_pa: 1.44e8
+    friction: 0.3
+  controller:
+    kind: null_space
+    priority: position
+    rate_hz: 4000.0
+    c: 250000.0
+    d: 20.0
+    T: 0.2
+    force_filter_s: 0.1
+  task:
+    pause_s: 1.0
+    lead_in_s: 2.0
+    force_min_n: 10.0
+    force_max_n: 30.0
+    flexion_max_deg: 11.5
+    flexion_rate_deg_s: 2.75
+    approach_gap_m: 0.0005
+  ligaments:
+    acl:
+      stiffness_n: 9840.0
+      reference_strain: 0.02
+      femur_insertion_m: [-0.011, -0.009, 0.002]
+      tibia_insertion_m: [0.012, 0.003, -0.018]
+    pcl:
+      stiffness_n: 6000.0
+      reference_strain: -0.02
+      femur_insertion_m: [0.008, 0.009, -0.005]
+      tibia_insertion_m: [-0.022, 0.000, -0.030]
+    mcl:
+      stiffness_n: 8000.0
+      reference_strain: 0.03
+      femur_insertion_m: [-0.005, 0.040, 0.003]
+      tibia_insertion_m: [0.004, 0.026, -0.082]
+    lcl:
+      stiffness_n: 2400.0
+      reference_strain: 0.02
+      femur_insertion_m: [-0.003, -0.040, 0.001]
+      tibia_insertion_m: [-0.012, -0.043, -0.058]

@@ -1,0 +1,410 @@
+"""Tension-only rope ligaments between the femur and the tibia (Blankevoort 1991).
+
+The knee replica of the paper ties femur and tibia with ropes (ACL, PCL, MCL, LCL). Each
+is a straight line between two insertion points, one fixed in each bone. Its strain is
+eps = (l - l0) / l0 with l0 the slack length, and its tension follows the law used by
+OpenSim's ``Blankevoort1991Ligament``:
+
+    F = 0                              eps <= 0         (a rope cannot push)
+    F = k eps^2 / (2 eps_t)            0 < eps < eps_t  (toe region: fibres straighten)
+    F = k (eps - eps_t / 2)            eps >= eps_t     (linear region, slope k)
+
+plus a damping force ``c deps/dt`` only while the ligament is stretched and lengthening,
+the total never negative. k is the stiffness per unit strain [N] and c the damping per
+unit strain rate [N s]. The toe and linear pieces meet with equal value and slope at
+eps_t, so the force is C1 in the strain.
+
+No tension-only force element exists in pydrake and ``ForceElement`` cannot be subclassed
+from Python, so :class:`BlankevoortLigaments` is a LeafSystem that reads the plant state
+and writes ``ExternallyAppliedSpatialForce``s for the plant's ``applied_spatial_force``
+input (combine with other sources through ``ExternallyAppliedSpatialForceMultiplexer``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.value import AbstractValue, Value
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlant
+from pydrake.multibody.tree import Frame, JacobianWrtVariable
+from pydrake.systems.framework import DiagramBuilder, LeafSystem, ValueProducer
+
+DEFAULT_TRANSITION_STRAIN = 0.06  # Blankevoort 1991 / OpenSim default eps_t [-].
+# Model value of the internal cache entry (lengths, strains, tensions, forces on the femur).
+_EMPTY_RESULT = (np.zeros(0), np.zeros(0), np.zeros(0), np.zeros((0, 3)))
+
+
+def blankevoort_tension(
+    strain: np.ndarray | float,
+    strain_rate: np.ndarray | float,
+    stiffness: np.ndarray | float,
+    damping: np.ndarray | float,
+    transition_strain: float = DEFAULT_TRANSITION_STRAIN,
+) -> np.ndarray:
+    """Ligament tension [N] of the tension-only Blankevoort law, elementwise.
+
+    Args:
+        strain: eps = (l - l0) / l0 [-].
+        strain_rate: deps/dt [1/s].
+        stiffness: k, stiffness per unit strain [N] (slope of the linear region).
+        damping: c, damping per unit strain rate [N s]; acts only while stretched and
+            lengthening.
+        transition_strain: eps_t > 0, the end of the quadratic toe region [-].
+
+    Returns:
+        The tension, >= 0, broadcast over the inputs.
+    """
+    if transition_strain <= 0.0:
+        raise ValueError(f"transition_strain must be > 0, got {transition_strain}")
+    eps = np.asarray(strain, dtype=float)
+    rate = np.asarray(strain_rate, dtype=float)
+    stretched = eps > 0.0
+    # Both pieces are evaluated everywhere (cheaper than fancy indexing for a handful of
+    # ligaments); the masks pick the valid one.
+    spring = np.where(
+        eps >= transition_strain,
+        stiffness * (eps - 0.5 * transition_strain),
+        stiffness * (eps * eps) / (2.0 * transition_strain),
+    )
+    damper = np.where(stretched & (rate > 0.0), damping * rate, 0.0)
+    # Tension-only: zero when slack, and clipped so that a negative damping argument
+    # could never make the rope push.
+    return np.maximum(np.where(stretched, spring + damper, 0.0), 0.0)
+
+
+def slack_length_from_reference_strain(reference_length: float, reference_strain: float) -> float:
+    """Slack length l0 from the length and strain in a reference pose.
+
+    OpenSim's Blankevoort1991Ligament is parameterized this way: a ligament measured
+    ``reference_length`` long while strained ``reference_strain`` has
+    l0 = l_ref / (1 + eps_ref).
+    """
+    if reference_strain <= -1.0:
+        raise ValueError(f"reference_strain must be > -1, got {reference_strain}")
+    return reference_length / (1.0 + reference_strain)
+
+
+@dataclass
+class LigamentSpec:
+    """One rope ligament; SI units.
+
+    Attributes:
+        name: e.g. "acl".
+        stiffness_n: k, stiffness per unit strain [N].
+        slack_length_m: l0, the length at which the rope starts to carry load [m].
+        damping_ns: c, damping per unit strain rate [N s].
+        p_femur: insertion point in the femur-side frame [m] (3,).
+        p_tibia: insertion point in the tibia-side frame [m] (3,).
+        enabled: a disabled ligament applies no force but still reports its geometry.
+    """
+
+    name: str
+    stiffness_n: float
+    slack_length_m: float
+    damping_ns: float
+    p_femur: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    p_tibia: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    enabled: bool = True
+
+    def __post_init__(self) -> None:
+        self.p_femur = np.asarray(self.p_femur, dtype=float).reshape(3)
+        self.p_tibia = np.asarray(self.p_tibia, dtype=float).reshape(3)
+        if self.stiffness_n < 0.0:
+            raise ValueError(f"ligament {self.name}: stiffness_n must be >= 0")
+        if self.slack_length_m <= 0.0:
+            raise ValueError(f"ligament {self.name}: slack_length_m must be > 0")
+        if self.damping_ns < 0.0:
+            raise ValueError(f"ligament {self.name}: damping_ns must be >= 0")
+
+
+def _points_in_body(frame: Frame, points_F: np.ndarray) -> np.ndarray:
+    """(n, 3) points given in ``frame`` re-expressed in its body's frame."""
+    X_BF = frame.GetFixedPoseInBodyFrame()
+    R_BF = X_BF.rotation().matrix()
+    return points_F @ R_BF.T + X_BF.translation()
+
+
+class BlankevoortLigaments(LeafSystem):
+    """Tension-only ligaments between a femur body and a tibia body.
+
+    .. pydrake_system::
+
+        name: BlankevoortLigaments
+        input_ports:
+        - plant_state
+        output_ports:
+        - spatial_forces
+        - ligament_state
+
+    ``plant_state`` is the plant's full state [q; v] (``plant.get_state_output_port()``).
+    ``spatial_forces`` is a list of ``ExternallyAppliedSpatialForce`` for the plant's
+    ``applied_spatial_force`` input: per enabled ligament one force on the femur body and
+    one on the tibia body, at the insertion points, equal and opposite along the line
+    between them (the femur is pulled towards the tibia insertion). A side whose body is
+    the world body gets no force (the world does not move). ``ligament_state`` is
+    [lengths (n) [m]; strains (n) [-]; tensions (n) [N]] for all ligaments in the given
+    order, disabled ones included with zero tension.
+
+    Both outputs depend on ``plant_state`` only and are cached on it, so the plant's
+    several evaluations per step cost one computation.
+    """
+
+    def __init__(
+        self,
+        *,
+        plant: MultibodyPlant,
+        femur_frame: Frame,
+        tibia_frame: Frame,
+        ligaments: Sequence[LigamentSpec],
+        transition_strain: float = DEFAULT_TRANSITION_STRAIN,
+    ) -> None:
+        """
+        Args:
+            plant: a finalized plant holding both bodies (a private context is made).
+            femur_frame: the frame the ``p_femur`` insertion points are given in; any
+                frame fixed to the femur body (e.g. a FixedOffsetFrame).
+            tibia_frame: likewise for ``p_tibia``.
+            ligaments: one spec per ligament; order is kept on ``ligament_state``.
+            transition_strain: eps_t of the law, shared by all ligaments.
+        """
+        super().__init__()
+        if transition_strain <= 0.0:
+            raise ValueError(f"transition_strain must be > 0, got {transition_strain}")
+        if not plant.is_finalized():
+            raise ValueError("plant must be finalized")
+        self._plant = plant
+        self._context = plant.CreateDefaultContext()
+        self._specs = list(ligaments)
+        n = len(self._specs)
+        self._n = n
+        self._eps_t = float(transition_strain)
+        self._femur = femur_frame.body()
+        self._tibia = tibia_frame.body()
+        if self._femur.index() == self._tibia.index():
+            raise ValueError("femur_frame and tibia_frame are attached to the same body")
+
+        # Per-ligament parameters as arrays so one evaluation is a few numpy calls. A
+        # disabled ligament gets zero stiffness and damping: its tension is then zero by
+        # the law itself, with no extra masking per call.
+        self._enabled = np.array([s.enabled for s in self._specs], dtype=bool)
+        self._k = np.array([s.stiffness_n for s in self._specs], dtype=float) * self._enabled
+        self._c = np.array([s.damping_ns for s in self._specs], dtype=float) * self._enabled
+        self._l0 = np.array([s.slack_length_m for s in self._specs], dtype=float)
+        self._inv_l0 = 1.0 / self._l0
+        self._k_toe = self._k / (2.0 * self._eps_t)
+        # Insertion points converted once from the given (possibly offset) frames to the
+        # body frames, which is what the plant's poses and ExternallyAppliedSpatialForce
+        # refer to.
+        pf = np.array([s.p_femur for s in self._specs], dtype=float).reshape(n, 3)
+        pt = np.array([s.p_tibia for s in self._specs], dtype=float).reshape(n, 3)
+        self._p_F = _points_in_body(femur_frame, pf)
+        self._p_T = _points_in_body(tibia_frame, pt)
+        # (3, n) copies for the plant's multi-point queries, and what they need.
+        self._p_F_cols = np.ascontiguousarray(self._p_F.T)
+        self._p_T_cols = np.ascontiguousarray(self._p_T.T)
+        self._femur_frame = self._femur.body_frame()
+        self._tibia_frame = self._tibia.body_frame()
+        self._world_frame = plant.world_frame()
+        self._nq = plant.num_positions()
+        self._c_rate = self._c * self._inv_l0  # damping per unit lengthening rate [N s/m]
+        self._k_offset = 0.5 * self._k * self._eps_t
+        self._enabled_idx = np.flatnonzero(self._enabled)
+
+        # Pre-created force objects: body and application point never change, only F_Bq_W
+        # is replaced per call. The port's value is a C++
+        # std::vector<ExternallyAppliedSpatialForce>: set_value() copies each element into
+        # it, so reusing these Python objects afterwards never alters a cached output.
+        # (F_Bq_W's getter returns a copy, so it must be assigned, not edited in place.)
+        apply_femur = self._femur.index() != plant.world_body().index()
+        apply_tibia = self._tibia.index() != plant.world_body().index()
+        self._forces: list[ExternallyAppliedSpatialForce] = []
+        # Per enabled ligament: (force on the femur, force on the tibia), None for a side
+        # on the world body.
+        self._pairs: list[
+            tuple[ExternallyAppliedSpatialForce | None, ExternallyAppliedSpatialForce | None]
+        ] = []
+        for i in self._enabled_idx:
+            pair = []
+            for body, p_B, apply in (
+                (self._femur, self._p_F[i], apply_femur),
+                (self._tibia, self._p_T[i], apply_tibia),
+            ):
+                if not apply:
+                    pair.append(None)
+                    continue
+                force = ExternallyAppliedSpatialForce()
+                force.body_index = body.index()
+                force.p_BoBq_B = p_B.copy()
+                force.F_Bq_W = SpatialForce(np.zeros(3), np.zeros(3))
+                self._forces.append(force)
+                pair.append(force)
+            self._pairs.append((pair[0], pair[1]))
+        self._all_enabled = bool(np.all(self._enabled))
+        self._zero3 = np.zeros(3)
+
+        nx = plant.num_multibody_states()
+        self._state_port = self.DeclareVectorInputPort("plant_state", nx)
+        ticket = {self.input_port_ticket(self._state_port.get_index())}
+        # One computation per plant state, shared by both outputs: a cache entry holding
+        # the tuple (lengths, strains, tensions, forces on the femur) as a Python object.
+        self._cache = self.DeclareCacheEntry(
+            "ligament kinematics and tensions",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(_EMPTY_RESULT),
+                calc=lambda c, value: value.set_value(self._evaluate(c)),
+            ),
+            prerequisites_of_calc=ticket,
+        )
+        # Declared with an explicit Value type so an empty list (no enabled ligament)
+        # still has the type the plant's applied_spatial_force input expects.
+        model = Value[list[ExternallyAppliedSpatialForce]](list(self._forces))
+        self._forces_port = self.DeclareAbstractOutputPort(
+            "spatial_forces",
+            lambda: model.Clone(),
+            self._calc_spatial_forces,
+            prerequisites_of_calc=ticket,
+        )
+        self._ligament_state_port = self.DeclareVectorOutputPort(
+            "ligament_state", 3 * n, self._calc_ligament_state, prerequisites_of_calc=ticket
+        )
+
+    # ---------------------------------------------------------------- accessors
+
+    @property
+    def ligaments(self) -> list[LigamentSpec]:
+        """The specs, in the order of ``ligament_state``."""
+        return list(self._specs)
+
+    @property
+    def num_ligaments(self) -> int:
+        return self._n
+
+    def p_femur_body(self) -> np.ndarray:
+        """(n, 3) femur insertion points in the femur body frame [m]."""
+        return self._p_F.copy()
+
+    def p_tibia_body(self) -> np.ndarray:
+        """(n, 3) tibia insertion points in the tibia body frame [m]."""
+        return self._p_T.copy()
+
+    def get_plant_state_input_port(self):
+        return self._state_port
+
+    def get_spatial_forces_output_port(self):
+        return self._forces_port
+
+    def get_ligament_state_output_port(self):
+        return self._ligament_state_port
+
+    # ---------------------------------------------------------------- computation
+
+    def _evaluate(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Lengths, strains, tensions (n,) and the forces on the femur (n, 3), in world.
+
+        A force on the femur lies along the line from its insertion to the tibia
+        insertion, with the tension as magnitude.
+        """
+        plant, ctx, world = self._plant, self._context, self._world_frame
+        x = self._state_port.Eval(context)
+        plant.SetPositionsAndVelocities(ctx, x)
+        # Multi-point queries run in C++: one call per side for the positions and one
+        # Jacobian for the velocities (several times cheaper than combining body poses
+        # and spatial velocities in numpy for a handful of points).
+        p_WF = plant.CalcPointsPositions(ctx, self._femur_frame, self._p_F_cols, world)
+        p_WT = plant.CalcPointsPositions(ctx, self._tibia_frame, self._p_T_cols, world)
+        # Velocities of the femur insertions measured in the tibia frame (where the
+        # tibia insertions are fixed), expressed in world: v = -d(d)/dt for
+        # d = p_tibia - p_femur, and the rate of |d| is the same in every frame.
+        J = plant.CalcJacobianTranslationalVelocity(
+            ctx, JacobianWrtVariable.kV, self._femur_frame, self._p_F_cols, self._tibia_frame, world
+        )
+        v = (J @ x[self._nq :]).reshape(-1, 3)
+        d = (p_WT - p_WF).T
+        length = np.sqrt(np.einsum("ij,ij->i", d, d))
+        inv_length = 1.0 / np.maximum(length, 1e-12)
+        strain = length * self._inv_l0 - 1.0
+        # The law of blankevoort_tension with its constants folded in. Clipping the strain
+        # at zero makes the toe branch exactly 0 when slack; the damper acts only while
+        # stretched (strain > 0) and lengthening (rate > 0).
+        e = np.maximum(strain, 0.0)
+        spring = np.where(e < self._eps_t, self._k_toe * e * e, self._k * e - self._k_offset)
+        rate = -np.einsum("ij,ij->i", d, v) * inv_length  # dl/dt = u . d(d)/dt
+        damper = self._c_rate * np.maximum(rate, 0.0) * (e > 0.0)
+        tension = spring + damper
+        return length, strain, tension, d * (tension * inv_length)[:, None]
+
+    def _calc_spatial_forces(self, context, output: AbstractValue) -> None:
+        f_W = self._cache.Eval(context)[3]
+        if not self._all_enabled:
+            f_W = f_W[self._enabled_idx]
+        # Force on the femur is +f (towards the tibia insertion), on the tibia -f.
+        zero = self._zero3
+        for (on_femur, on_tibia), f in zip(self._pairs, f_W, strict=True):
+            F = SpatialForce(zero, f)
+            if on_femur is not None:
+                on_femur.F_Bq_W = F
+            if on_tibia is not None:
+                on_tibia.F_Bq_W = -F
+        # set_value copies into the C++ vector held by the cache entry (see __init__).
+        output.set_value(self._forces)
+
+    def _calc_ligament_state(self, context, output) -> None:
+        length, strain, tension, _ = self._cache.Eval(context)
+        output.SetFromVector(np.concatenate((length, strain, tension)))
+
+    # ---------------------------------------------------------------- wiring
+
+    # Drake's CamelCase, as on pydrake's own systems (e.g. VideoWriter.AddToBuilder).
+    @staticmethod
+    def AddToBuilder(  # noqa: N802
+        builder: DiagramBuilder,
+        *,
+        plant: MultibodyPlant,
+        femur_frame: Frame,
+        tibia_frame: Frame,
+        ligaments: Sequence[LigamentSpec],
+        transition_strain: float = DEFAULT_TRANSITION_STRAIN,
+        connect_to_plant: bool = True,
+        name: str = "ligaments",
+    ) -> BlankevoortLigaments:
+        """Adds the system, feeds it the plant state and (optionally) drives the plant.
+
+        Args:
+            builder: the builder that holds ``plant``.
+            plant, femur_frame, tibia_frame, ligaments, transition_strain: see __init__.
+            connect_to_plant: connect ``spatial_forces`` straight to the plant's
+                ``applied_spatial_force`` input; leave False to go through a multiplexer.
+            name: the system's name in the diagram.
+
+        Returns:
+            The added system.
+        """
+        system = builder.AddNamedSystem(
+            name,
+            BlankevoortLigaments(
+                plant=plant,
+                femur_frame=femur_frame,
+                tibia_frame=tibia_frame,
+                ligaments=ligaments,
+                transition_strain=transition_strain,
+            ),
+        )
+        builder.Connect(plant.get_state_output_port(), system.get_plant_state_input_port())
+        if connect_to_plant:
+            builder.Connect(
+                system.get_spatial_forces_output_port(),
+                plant.get_applied_spatial_force_input_port(),
+            )
+        return system
+
+
+__all__ = [
+    "DEFAULT_TRANSITION_STRAIN",
+    "BlankevoortLigaments",
+    "LigamentSpec",
+    "blankevoort_tension",
+    "slack_length_from_reference_strain",
+]

@@ -1,0 +1,89 @@
+"""Wiring shared by the experiment diagrams: references into a controller, a controller
+into the station, the standard logs.
+
+Every controller of ns_drake has the same port contract (robot_state, wrench_measured,
+x_desired, xdot_desired, f_desired, fdot_desired -> desired_state, diagnostics), so one set
+of helpers serves the contact and the knee experiments and any user diagram.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Demultiplexer, MatrixGain, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from ns_drake.runner import Logs
+from ns_drake.station import Station
+
+LOG_PERIOD_S = 0.002
+
+
+def connect_controller(builder: DiagramBuilder, station: Station, controller: LeafSystem) -> None:
+    """Measured state and wrench (world) into the controller, its command into the servo."""
+    builder.Connect(station.GetOutputPort("rx90b.state"), controller.GetInputPort("robot_state"))
+    builder.Connect(
+        station.GetOutputPort("ft_sensor.wrench_world"), controller.GetInputPort("wrench_measured")
+    )
+    builder.Connect(
+        controller.GetOutputPort("desired_state"), station.GetInputPort("rx90b.desired_state")
+    )
+
+
+def add_pose_reference(
+    builder: DiagramBuilder,
+    traj: PiecewisePolynomial,
+    selection: np.ndarray,
+    controller: LeafSystem,
+    name: str = "pose_reference",
+) -> TrajectorySource:
+    """A task trajectory s(t) (m values) mapped into the 6-D x_desired / xdot_desired.
+
+    ``selection`` (6 x m) places the trajectory's values in [theta; p] of the task frame
+    (and, the same, their rates in [w; v]); rows it leaves at zero hold the start pose.
+    """
+    m = traj.rows()
+    source = builder.AddNamedSystem(name, TrajectorySource(traj, 1, True))  # [s; sdot]
+    pick_x = np.hstack((selection, np.zeros((6, m))))
+    pick_xdot = np.hstack((np.zeros((6, m)), selection))
+    to_x = builder.AddNamedSystem(f"{name}.x_desired", MatrixGain(pick_x))
+    to_xdot = builder.AddNamedSystem(f"{name}.xdot_desired", MatrixGain(pick_xdot))
+    builder.Connect(source.get_output_port(), to_x.get_input_port())
+    builder.Connect(source.get_output_port(), to_xdot.get_input_port())
+    builder.Connect(to_x.get_output_port(), controller.GetInputPort("x_desired"))
+    builder.Connect(to_xdot.get_output_port(), controller.GetInputPort("xdot_desired"))
+    return source
+
+
+def add_force_reference(
+    builder: DiagramBuilder,
+    traj: PiecewisePolynomial,
+    controller: LeafSystem,
+    name: str = "force_reference",
+) -> TrajectorySource:
+    """A force trajectory (one row per force axis) into f_desired and fdot_desired."""
+    m = traj.rows()
+    source = builder.AddNamedSystem(name, TrajectorySource(traj, 1, True))  # [f; fdot]
+    split = builder.AddNamedSystem(f"{name}.split", Demultiplexer([m, m]))
+    builder.Connect(source.get_output_port(), split.get_input_port())
+    builder.Connect(split.get_output_port(0), controller.GetInputPort("f_desired"))
+    builder.Connect(split.get_output_port(1), controller.GetInputPort("fdot_desired"))
+    return source
+
+
+def add_standard_logs(
+    builder: DiagramBuilder,
+    station: Station,
+    controller: LeafSystem,
+    pose: TrajectorySource,
+    force: TrajectorySource,
+    period: float = LOG_PERIOD_S,
+) -> Logs:
+    """state, wrench_world, diagnostics, pose_desired, force_desired (see README, log.npz)."""
+    logs = Logs()
+    logs.add(builder, "state", station.GetOutputPort("rx90b.state"), period)
+    logs.add(builder, "wrench_world", station.GetOutputPort("ft_sensor.wrench_world"), period)
+    logs.add(builder, "diagnostics", controller.GetOutputPort("diagnostics"), period)
+    logs.add(builder, "pose_desired", pose.get_output_port(), period)
+    logs.add(builder, "force_desired", force.get_output_port(), period)
+    return logs
