@@ -18,8 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ns_drake import runner
-from ns_drake.contact_experiment import build_contact_diagram, evaluate
+from ns_drake import contact_experiment, runner
 from ns_drake.metrics import PAPER_TABLE1, PAPER_TABLE1_10MM_S, format_comparison
 
 
@@ -32,32 +31,15 @@ def main(argv: list[str] | None = None) -> int:
     scenario = runner.scenario_from_args(args, "contact_logo", extra)
     meshcat = runner.make_meshcat(args)
 
-    cd = build_contact_diagram(scenario, meshcat)
-    duration = scenario.duration_s or cd.task.duration_s
-    outcome = runner.simulate(
-        cd.diagram,
-        cd.diagram.CreateDefaultContext(),
-        duration,
-        seed=scenario.seed,
-        progress=not args.no_progress,
-        meshcat=meshcat,
-        record=args.record,
-        setup=lambda context: cd.station.set_initial_state(context, cd.q0),
-    )
-    log = cd.logs.arrays(cd.diagram, outcome.context)
-    metrics = evaluate(cd, log)
-    metrics.update(
-        speed_mm_s=scenario.task.speed_mm_s,
-        sim_time_s=outcome.sim_time_s,
-        wall_time_s=outcome.wall_time_s,
-        status=outcome.status,
+    metrics, log, cd = contact_experiment.run(
+        scenario, meshcat=meshcat, record=args.record, progress=not args.no_progress
     )
     runner.write_results(args.out, metrics, log, scenario)
     plot_contact(args.out, log, cd.task.t_task_start_s)
     paper = PAPER_TABLE1_10MM_S if scenario.task.speed_mm_s <= 10.0 else PAPER_TABLE1
     print(
-        f"contact logo at {scenario.task.speed_mm_s:g} mm/s, status {outcome.status}, "
-        f"{outcome.sim_time_s:.1f} s simulated in {outcome.wall_time_s:.1f} s"
+        f"contact logo at {scenario.task.speed_mm_s:g} mm/s, status {metrics['status']}, "
+        f"{metrics['sim_time_s']:.1f} s simulated in {metrics['wall_time_s']:.1f} s"
     )
     print(format_comparison(metrics, paper))
     runner.wait_for_user(meshcat, args)

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ns_drake import runner
-from ns_drake.knee_experiment import FORCE_AXIS_NAMES, build_knee_diagram, evaluate
+from ns_drake import knee_experiment, runner
+from ns_drake.knee_experiment import FORCE_AXIS_NAMES
 from ns_drake.metrics import PAPER_TABLE2, PAPER_TABLE3_FORCE, format_comparison
 
 PAPER = {"position": PAPER_TABLE2, "force": PAPER_TABLE3_FORCE}
@@ -30,31 +30,17 @@ PAPER = {"position": PAPER_TABLE2, "force": PAPER_TABLE3_FORCE}
 def run_one(args: argparse.Namespace, priority: str, out: Path) -> dict:
     scenario = runner.scenario_from_args(args, "knee_flexion", [f"controller.priority={priority}"])
     meshcat = runner.make_meshcat(args)
-    kd = build_knee_diagram(scenario, meshcat)
-    duration = scenario.duration_s or kd.task.duration_s
-    outcome = runner.simulate(
-        kd.diagram,
-        kd.diagram.CreateDefaultContext(),
-        duration,
-        seed=scenario.seed,
-        progress=not args.no_progress,
+    metrics, log, kd = knee_experiment.run(
+        scenario,
         meshcat=meshcat,
+        progress=not args.no_progress,
         record=None if args.record is None else _record_path(args.record, priority, args),
-        setup=lambda context: kd.station.set_initial_state(context, kd.q0),
-    )
-    log = kd.logs.arrays(kd.diagram, outcome.context)
-    metrics = evaluate(kd, log)
-    metrics.update(
-        priority=priority,
-        sim_time_s=outcome.sim_time_s,
-        wall_time_s=outcome.wall_time_s,
-        status=outcome.status,
     )
     runner.write_results(out, metrics, log, scenario)
     plot_fig6(out, log, kd.task.t_task_start_s, priority)
     print(
-        f"knee flexion, {priority} priority, status {outcome.status}, "
-        f"{outcome.sim_time_s:.1f} s simulated in {outcome.wall_time_s:.1f} s"
+        f"knee flexion, {priority} priority, status {metrics['status']}, "
+        f"{metrics['sim_time_s']:.1f} s simulated in {metrics['wall_time_s']:.1f} s"
     )
     print(format_comparison(metrics, PAPER[priority]))
     runner.wait_for_user(meshcat, args)

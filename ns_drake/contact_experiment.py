@@ -17,6 +17,7 @@ from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
+from ns_drake import runner
 from ns_drake.control.null_space import NullSpaceController, NullSpaceGains
 from ns_drake.kinematics import solve_ik
 from ns_drake.metrics import contact_metrics
@@ -159,3 +160,37 @@ def evaluate(cd: ContactDiagram, log: dict[str, np.ndarray]) -> dict:
     log["tcp_K"] = p_K
     log["force_measured"] = f
     return metrics
+
+
+def run(
+    scenario: Scenario,
+    *,
+    meshcat: Meshcat | None = None,
+    record=None,
+    progress: bool = False,
+) -> tuple[dict, dict[str, np.ndarray], ContactDiagram]:
+    """Builds and simulates the experiment; returns (metrics, log, diagram handles).
+
+    Never raises for a fault inside the run: the metrics' ``status`` says how it ended.
+    """
+    cd = build_contact_diagram(scenario, meshcat)
+    duration = scenario.duration_s or cd.task.duration_s
+    outcome = runner.simulate(
+        cd.diagram,
+        cd.diagram.CreateDefaultContext(),
+        duration,
+        seed=scenario.seed,
+        progress=progress,
+        meshcat=meshcat,
+        record=record,
+        setup=lambda context: cd.station.set_initial_state(context, cd.q0),
+    )
+    log = cd.logs.arrays(cd.diagram, outcome.context)
+    metrics = evaluate(cd, log)
+    metrics.update(
+        speed_mm_s=scenario.task.speed_mm_s,
+        sim_time_s=outcome.sim_time_s,
+        wall_time_s=outcome.wall_time_s,
+        status=outcome.status,
+    )
+    return metrics, log, cd

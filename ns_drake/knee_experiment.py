@@ -20,6 +20,7 @@ from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
+from ns_drake import runner
 from ns_drake.control.null_space import NullSpaceController, NullSpaceGains
 from ns_drake.kinematics import solve_ik
 from ns_drake.knee_geometry import FLEXION_AXIS_IN_KNEE_FRAME
@@ -163,3 +164,37 @@ def evaluate(kd: KneeDiagram, log: dict[str, np.ndarray]) -> dict:
     log["knee_translation_K"] = translation
     log["force_measured"] = f
     return metrics
+
+
+def run(
+    scenario: Scenario,
+    *,
+    meshcat: Meshcat | None = None,
+    record=None,
+    progress: bool = False,
+) -> tuple[dict, dict[str, np.ndarray], KneeDiagram]:
+    """Builds and simulates the experiment; returns (metrics, log, diagram handles).
+
+    Never raises for a fault inside the run: the metrics' ``status`` says how it ended.
+    """
+    kd = build_knee_diagram(scenario, meshcat)
+    duration = scenario.duration_s or kd.task.duration_s
+    outcome = runner.simulate(
+        kd.diagram,
+        kd.diagram.CreateDefaultContext(),
+        duration,
+        seed=scenario.seed,
+        progress=progress,
+        meshcat=meshcat,
+        record=record,
+        setup=lambda context: kd.station.set_initial_state(context, kd.q0),
+    )
+    log = kd.logs.arrays(kd.diagram, outcome.context)
+    metrics = evaluate(kd, log)
+    metrics.update(
+        priority=scenario.controller.priority,
+        sim_time_s=outcome.sim_time_s,
+        wall_time_s=outcome.wall_time_s,
+        status=outcome.status,
+    )
+    return metrics, log, kd
