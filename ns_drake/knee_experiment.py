@@ -79,6 +79,7 @@ def make_controller(scenario: Scenario, station: Station, X_WK: RigidTransform):
         gains=NullSpaceGains.from_config(c),
         priority=c.priority,
         rate_hz=c.rate_hz,
+        coupling=c.force_coupling,
     )
 
 

@@ -138,6 +138,7 @@ class ControllerConfig:
         "admittance",
     )
     priority: str = _choice("position", "position", "force")
+    force_coupling: str = _choice("diagonal", "diagonal", "full", doc="eq. 22 per axis or solved")
     rate_hz: float = _num(4000.0, 50.0, 20000.0)
     c: float = _num(1.0e4, 1.0, 1e9, doc="PT2 stiffness [N/m] (eq. 19)")
     d: float = _num(1.2, 0.01, 100.0, doc="PT2 damping [-]")

@@ -12,6 +12,9 @@ so its rounding error is ~eps kappa^2 instead of the SVD's eps kappa: 2e-10 at t
 kappa = 1e3 where damping starts (``pinv``), ample for control. Near a singularity a
 damping term ``lambda^2 I`` is added to the Gram matrix (damped least squares), which
 keeps every output finite and bounded by ``|x| / sigma_min``.
+
+The functions on the controllers' hot path are compiled with numba when it is installed
+(``ns_drake.control._jit``); they are plain numpy otherwise, with the same results.
 """
 
 from __future__ import annotations
@@ -19,6 +22,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+
+from ns_drake.control._jit import jit
 
 __all__ = [
     "selection_matrix",
@@ -58,6 +63,39 @@ def complement_selection(axes: Sequence[int], dim: int = 6) -> np.ndarray:
     return selection_matrix([a for a in range(dim) if a not in set(axes)], dim)
 
 
+@jit
+def _cholesky(G: np.ndarray) -> tuple[np.ndarray, bool]:
+    """Lower Cholesky factor of a small SPD matrix, and whether it succeeded.
+
+    Written out (not np.linalg.cholesky) so that failure is a flag, not an exception,
+    in compiled code too.
+    """
+    m = G.shape[0]
+    L = np.zeros((m, m))
+    for j in range(m):
+        d = G[j, j] - np.dot(L[j, :j], L[j, :j])
+        if not d > 0.0:  # Also catches NaN.
+            return L, False
+        L[j, j] = np.sqrt(d)
+        for i in range(j + 1, m):
+            L[i, j] = (G[i, j] - np.dot(L[i, :j], L[j, :j])) / L[j, j]
+    return L, True
+
+
+@jit
+def _cholesky_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """X with L L^T X = B (forward then back substitution)."""
+    m, k = B.shape
+    Y = np.empty((m, k))
+    for i in range(m):
+        Y[i] = (B[i] - L[i, :i] @ Y[:i]) / L[i, i]
+    X = np.empty((m, k))
+    for i in range(m - 1, -1, -1):
+        X[i] = (Y[i] - L[i + 1 :, i] @ X[i + 1 :]) / L[i, i]
+    return X
+
+
+@jit
 def damped_pinv(J: np.ndarray, damping: float = 0.0) -> np.ndarray:
     """Identity-weighted pseudo-inverse ``J^T (J J^T + damping^2 I)^-1`` (eq. 2).
 
@@ -66,26 +104,22 @@ def damped_pinv(J: np.ndarray, damping: float = 0.0) -> np.ndarray:
     is numerically singular (and no damping was given) the SVD pseudo-inverse is used, so
     the result is always finite.
     """
-    J = np.asarray(J, dtype=float)
+    J = np.ascontiguousarray(J)
     G = J @ J.T
     if damping > 0.0:
         G = G + (damping * damping) * np.eye(G.shape[0])
-    try:
-        L = np.linalg.cholesky(G)
-    except np.linalg.LinAlgError:
-        return np.linalg.pinv(J)
+    L, ok = _cholesky(G)
     pivots = np.diag(L)
-    if damping == 0.0 and pivots.min() < 1e-7 * pivots.max():
-        # Cholesky may "succeed" on rounding noise of a singular Gram matrix; the result
-        # would not be the minimum-norm inverse. sigma_min/sigma_max < 1e-7: use the SVD.
-        return np.linalg.pinv(J)
-    # J^T G^-1 = (G^-1 J)^T; two triangular solves of L L^T X = J.
-    X = np.linalg.solve(L.T, np.linalg.solve(L, J))
-    if not np.all(np.isfinite(X)):
-        return np.linalg.pinv(J)
-    return X.T
+    # Cholesky may "succeed" on rounding noise of a singular Gram matrix; the result would
+    # not be the minimum-norm inverse. sigma_min/sigma_max < 1e-7: use the SVD.
+    if ok and not (damping == 0.0 and pivots.min() < 1e-7 * pivots.max()):
+        X = _cholesky_solve(L, J)  # G^-1 J, so J^T G^-1 = X^T.
+        if np.all(np.isfinite(X)):
+            return np.ascontiguousarray(X.T)
+    return np.ascontiguousarray(np.linalg.pinv(J))
 
 
+@jit
 def pinv(J: np.ndarray, sigma_min: float = 1e-3, damping_max: float = 0.05) -> np.ndarray:
     """Pseudo-inverse of eq. 2 with damping that switches on only near a singularity.
 
@@ -94,10 +128,10 @@ def pinv(J: np.ndarray, sigma_min: float = 1e-3, damping_max: float = 0.05) -> n
     Nakamura/Maciejewski: away from singularities the projection is exact, so the
     orthogonality of eq. 34/35 holds to machine precision there.
     """
-    J = np.asarray(J, dtype=float)
+    J = np.ascontiguousarray(J)
     # Smallest eigenvalue of the Gram matrix = sigma_min(J)^2; eigvalsh of an m x m
     # symmetric matrix is cheaper than an SVD of J.
-    s2 = float(np.linalg.eigvalsh(J @ J.T)[0])
+    s2 = np.linalg.eigvalsh(J @ J.T)[0]
     s = np.sqrt(max(s2, 0.0))
     if s >= sigma_min:
         return damped_pinv(J, 0.0)
@@ -105,12 +139,17 @@ def pinv(J: np.ndarray, sigma_min: float = 1e-3, damping_max: float = 0.05) -> n
     return damped_pinv(J, lam)
 
 
+@jit
+def _null_space(J: np.ndarray, J_pinv: np.ndarray) -> np.ndarray:
+    return np.eye(J.shape[1]) - J_pinv @ J
+
+
 def null_space_projector(J: np.ndarray, J_pinv: np.ndarray | None = None) -> np.ndarray:
     """Null-space projector ``N = I - J^# J`` (eq. 4), symmetric and idempotent."""
-    J = np.asarray(J, dtype=float)
+    J = np.ascontiguousarray(J, dtype=float)
     if J_pinv is None:
         J_pinv = pinv(J)
-    return np.eye(J.shape[1]) - J_pinv @ J
+    return _null_space(J, np.ascontiguousarray(J_pinv, dtype=float))
 
 
 def kinematic_flexibility(J_p: np.ndarray, N: np.ndarray, n_f: np.ndarray) -> float:

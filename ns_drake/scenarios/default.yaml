@@ -78,6 +78,10 @@ knee_flexion:
   controller:
     kind: null_space
     priority: position
+    # The paper's per-axis eq. 22-23 ("diagonal") leaves the off-diagonal coupling of the
+    # three force axes through J_p N_x J_p^T uncompensated: 3.9 N mean force error here.
+    # "full" solves the axes together (eq. 19 generalised exactly): 0.79 N.
+    force_coupling: full
     rate_hz: 4000.0
     c: 250000.0
     d: 20.0
