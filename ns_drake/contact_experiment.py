@@ -22,12 +22,14 @@ from ns_drake.control.null_space import NullSpaceController, NullSpaceGains
 from ns_drake.kinematics import solve_ik
 from ns_drake.metrics import contact_metrics
 from ns_drake.runner import Logs
+from ns_drake.safety import SafetyMonitor
 from ns_drake.scenario import Scenario
 from ns_drake.station import Station, make_station
 from ns_drake.tasks import TaskTrajectories, make_contact_task
 from ns_drake.wiring import (
     add_force_reference,
     add_pose_reference,
+    add_safety_monitor,
     add_standard_logs,
     connect_controller,
 )
@@ -75,6 +77,8 @@ def make_controller(scenario: Scenario, station: Station, X_WK: RigidTransform):
         priority=c.priority,
         rate_hz=c.rate_hz,
         coupling=c.force_coupling,
+        max_force_n=scenario.safety.max_force_n,
+        stop_ramp_s=scenario.safety.stop_ramp_s,
     )
 
 
@@ -95,6 +99,7 @@ class ContactDiagram:
     X_WK: RigidTransform
     q0: np.ndarray
     logs: Logs
+    monitor: SafetyMonitor
 
 
 def build_contact_diagram(
@@ -116,6 +121,9 @@ def build_contact_diagram(
     path = add_pose_reference(builder, task.position, selection, controller, "path_reference")
     force = add_force_reference(builder, task.force, controller)
     connect_controller(builder, station, controller)
+    monitor = add_safety_monitor(
+        builder, station, controller, X_WK, CONTACT_FORCE_DIRECTIONS, scenario.safety
+    )
     logs = add_standard_logs(builder, station, controller, path, force)
     diagram = builder.Build()
     diagram.set_name("contact_experiment")
@@ -124,7 +132,7 @@ def build_contact_diagram(
     q0 = start_configuration(
         station, scenario, X_WK, np.array([x0, y0, scenario.task.approach_gap_m])
     )
-    return ContactDiagram(diagram, station, controller, task, X_WK, q0, logs)
+    return ContactDiagram(diagram, station, controller, task, X_WK, q0, logs, monitor)
 
 
 def tcp_positions_in_task_frame(cd: ContactDiagram, q: np.ndarray) -> np.ndarray:
@@ -185,6 +193,9 @@ def run(
         meshcat=meshcat,
         record=record,
         setup=lambda context: cd.station.set_initial_state(context, cd.q0),
+        stop_check=lambda context: cd.monitor.run_finished(
+            cd.monitor.GetMyContextFromRoot(context)
+        ),
     )
     log = cd.logs.arrays(cd.diagram, outcome.context)
     metrics = evaluate(cd, log)

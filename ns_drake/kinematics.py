@@ -31,7 +31,10 @@ def solve_ik(
     """
     context = plant.CreateDefaultContext()
     q = np.array(q_seed, dtype=float)
-    lo, hi = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    # The robot's columns and limits: the plant may hold other joints (e.g. a lift).
+    first = plant.get_joint(plant.GetJointIndices(robot)[0]).velocity_start()
+    cols = np.arange(plant.num_velocities(robot)) + first
+    lo, hi = plant.GetPositionLowerLimits()[cols], plant.GetPositionUpperLimits()[cols]
     for _ in range(max_iterations):
         plant.SetPositions(context, robot, q)
         X_WF = frame.CalcPoseInWorld(context)
@@ -48,7 +51,7 @@ def solve_ik(
             np.zeros(3),
             plant.world_frame(),
             plant.world_frame(),
-        )
+        )[:, cols]
         dq = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(6), err)
         q = np.clip(q + dq, lo, hi)
     raise RuntimeError(

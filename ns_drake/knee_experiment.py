@@ -26,6 +26,7 @@ from ns_drake.kinematics import solve_ik
 from ns_drake.knee_geometry import FLEXION_AXIS_IN_KNEE_FRAME
 from ns_drake.metrics import knee_metrics
 from ns_drake.runner import Logs
+from ns_drake.safety import SafetyMonitor
 from ns_drake.scenario import Scenario
 from ns_drake.station import Station, make_station
 from ns_drake.tasks import TaskTrajectories, make_knee_task
@@ -33,6 +34,7 @@ from ns_drake.wiring import (
     LOG_PERIOD_S,
     add_force_reference,
     add_pose_reference,
+    add_safety_monitor,
     add_standard_logs,
     connect_controller,
 )
@@ -80,6 +82,8 @@ def make_controller(scenario: Scenario, station: Station, X_WK: RigidTransform):
         priority=c.priority,
         rate_hz=c.rate_hz,
         coupling=c.force_coupling,
+        max_force_n=scenario.safety.max_force_n,
+        stop_ramp_s=scenario.safety.stop_ramp_s,
     )
 
 
@@ -92,6 +96,7 @@ class KneeDiagram:
     X_WK: RigidTransform
     q0: np.ndarray
     logs: Logs
+    monitor: SafetyMonitor
 
 
 def build_knee_diagram(
@@ -109,6 +114,9 @@ def build_knee_diagram(
     pose = add_pose_reference(builder, task.position, selection, controller, "flexion_reference")
     force = add_force_reference(builder, task.force, controller)
     connect_controller(builder, station, controller)
+    monitor = add_safety_monitor(
+        builder, station, controller, X_WK, KNEE_FORCE_DIRECTIONS, scenario.safety
+    )
     logs = add_standard_logs(builder, station, controller, pose, force)
     logs.add(builder, "ligaments", station.GetOutputPort("ligaments.state"), LOG_PERIOD_S)
     diagram = builder.Build()
@@ -119,7 +127,7 @@ def build_knee_diagram(
     q0 = solve_ik(
         station.plant, station.rx90b, station.tcp_frame, X_WT, station.initial_positions()
     )
-    return KneeDiagram(diagram, station, controller, task, X_WK, q0, logs)
+    return KneeDiagram(diagram, station, controller, task, X_WK, q0, logs, monitor)
 
 
 def femur_motion_in_task_frame(kd: KneeDiagram, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -189,6 +197,9 @@ def run(
         meshcat=meshcat,
         record=record,
         setup=lambda context: kd.station.set_initial_state(context, kd.q0),
+        stop_check=lambda context: kd.monitor.run_finished(
+            kd.monitor.GetMyContextFromRoot(context)
+        ),
     )
     log = kd.logs.arrays(kd.diagram, outcome.context)
     metrics = evaluate(kd, log)

@@ -172,8 +172,38 @@ class TaskConfig:
 class SafetyConfig:
     """Limits that protect the specimen; a violation stops the run safely."""
 
-    max_force_n: float = _num(100.0, 0.0, 5000.0, lo_open=True)
+    enabled: bool = True
+    max_force_n: float = _num(100.0, 0.0, 5000.0, lo_open=True, doc="|f| limit [N]")
+    max_force_axis_n: float = _num(100.0, 0.0, 5000.0, lo_open=True, doc="per axis [N]")
+    max_torque_nm: float = _num(20.0, 0.0, 1000.0, lo_open=True, doc="|tau| limit [Nm]")
+    joint_margin_deg: float = _num(1.0, 0.0, 30.0, doc="stop this close to a joint limit")
+    max_joint_speed_fraction: float = _num(0.9, 0.0, 1.0, lo_open=True)
+    workspace_radius_m: float = _num(0.35, 0.0, 3.0, lo_open=True, doc="TCP from K origin")
+    contact_loss_s: float = _num(0.5, 0.0, 60.0, doc="0 = no contact supervision")
+    contact_threshold_n: float = _num(2.0, 0.0, 1000.0, doc="in contact above this [N]")
+    stuck_samples: int = _int(200, 2, 1_000_000, doc="identical readings = dropout")
+    rate_hz: float = _num(1000.0, 10.0, 20000.0, doc="monitor sampling rate")
     stop_ramp_s: float = _num(0.05, 1e-3, 5.0, doc="velocity ramp to zero on stop")
+
+
+@dataclass
+class FaultWindow:
+    """A time window in which a fault is active; ``start_s < 0`` disables it."""
+
+    start_s: float = _num(-1.0, -1.0, 36000.0)
+    duration_s: float = _num(0.0, 0.0, 36000.0)
+
+
+@dataclass
+class FaultsConfig:
+    """Faults injected into a run (tests, robustness studies)."""
+
+    sensor_nan: FaultWindow = field(default_factory=FaultWindow)
+    sensor_dropout: FaultWindow = field(default_factory=FaultWindow)
+    surface_drop: FaultWindow = field(default_factory=FaultWindow)
+    surface_drop_depth_m: float = _num(0.0, 0.0, 0.1, doc="how far the surface falls")
+    soft_patch_x_m: float = _num(1.0, -1.0, 1.0, doc="flat surface: soft beyond this x")
+    soft_patch_stiffness_n_m: float = _num(100.0, 1.0, 1e9, doc="point stiffness there")
 
 
 @dataclass
@@ -211,6 +241,7 @@ class Scenario:
     task: TaskConfig = field(default_factory=TaskConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     ligaments: LigamentsConfig = field(default_factory=LigamentsConfig)
+    faults: FaultsConfig = field(default_factory=FaultsConfig)
 
 
 # ---------------------------------------------------------------------------------------

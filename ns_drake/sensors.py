@@ -11,13 +11,17 @@ environment*. This system turns the first into the second:
 which is exact at rest and in contact (the tool's own inertia loads appear only while it
 accelerates, as on a real sensor). Bias and white Gaussian noise are added, then an
 optional PT1 filter; the result is held between samples (discrete state), so readers see
-a sampled sensor, never a direct feedthrough of the plant.
+a sampled sensor, never a direct feedthrough of the plant. Faults can be injected for
+robustness tests: NaN readings, and dropout (the last sample repeated, as when a field
+bus delivers no new data).
 
 Wrench layout on every port: ``[fx, fy, fz, tx, ty, tz]`` (forces first, as F/T sensors
 report them; note this is the reverse of Drake's ``SpatialForce`` [torque; force]).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -26,7 +30,52 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, Frame, JointIndex, ModelInstanceIndex
 from pydrake.systems.framework import LeafSystem
 
+from ns_drake.control._jit import jit
+
 GRAVITY = np.array([0.0, 0.0, -9.81])
+_ZERO6 = np.zeros(6)
+
+
+@dataclass(frozen=True)
+class Window:
+    """A time window [start, start + duration); ``start < 0`` means never."""
+
+    start_s: float = -1.0
+    duration_s: float = 0.0
+
+    def active(self, t: float) -> bool:
+        return 0.0 <= self.start_s <= t < self.start_s + self.duration_s
+
+
+_NEVER = Window()
+
+
+@dataclass(frozen=True)
+class SensorFaults:
+    """Faults of the sensor signal for robustness tests."""
+
+    nan: Window = _NEVER
+    dropout: Window = _NEVER
+
+
+@jit
+def _tool_on_environment(tau_flange, f_flange, R_WS, weight_W, p_SCm, bias, std, noise):
+    """[f; tau] of the tool on the environment in S (module docstring), biased, noisy."""
+    g_S = R_WS.T @ weight_W
+    w = np.empty(6)
+    w[:3] = f_flange + g_S
+    w[3] = tau_flange[0] + p_SCm[1] * g_S[2] - p_SCm[2] * g_S[1]
+    w[4] = tau_flange[1] + p_SCm[2] * g_S[0] - p_SCm[0] * g_S[2]
+    w[5] = tau_flange[2] + p_SCm[0] * g_S[1] - p_SCm[1] * g_S[0]
+    return w + bias + std * noise
+
+
+@jit
+def _rotate_wrench(R_WS, w_S):
+    out = np.empty(6)
+    out[:3] = R_WS @ w_S[:3]
+    out[3:] = R_WS @ w_S[3:]
+    return out
 
 
 class ForceTorqueSensor(LeafSystem):
@@ -64,6 +113,7 @@ class ForceTorqueSensor(LeafSystem):
         bias: np.ndarray | None = None,
         filter_time_constant_s: float = 0.0,
         gravity_compensation: bool = True,
+        faults: SensorFaults | None = None,
     ) -> None:
         """
         Args:
@@ -76,6 +126,7 @@ class ForceTorqueSensor(LeafSystem):
             bias: constant 6-vector offset [N, Nm] added to the sensor-frame reading.
             filter_time_constant_s: PT1 time constant, 0 for none.
             gravity_compensation: remove the tool weight (a calibrated sensor does).
+            faults: injected faults (NaN readings, dropout = the last sample repeated).
         """
         super().__init__()
         self._plant = plant
@@ -106,6 +157,10 @@ class ForceTorqueSensor(LeafSystem):
             p_SCm = p_SCm / mass if mass > 0 else p_SCm
         self._tool_mass = mass
         self._p_SCm = p_SCm
+        self._weight_W = mass * GRAVITY
+        self._nq = plant.num_positions(robot)
+        self._nan = faults.nan if faults is not None else _NEVER
+        self._dropout = faults.dropout if faults is not None else _NEVER
 
         nx = plant.num_positions(robot) + plant.num_velocities(robot)
         self._reaction_port = self.DeclareAbstractInputPort(
@@ -125,27 +180,28 @@ class ForceTorqueSensor(LeafSystem):
         """The calibrated tool mass [kg]."""
         return self._tool_mass
 
-    def _measure(self, context) -> tuple[np.ndarray, np.ndarray]:
-        """Noise-free wrench of the tool on the environment: (sensor frame, R_WS)."""
-        q = self._state_port.Eval(context)[: self._plant.num_positions(self._robot)]
+    def _sample(self, context) -> tuple[np.ndarray, np.ndarray]:
+        """One reading: (wrench in the sensor frame with bias and noise, R_WS)."""
+        q = self._state_port.Eval(context)[: self._nq]
         self._plant.SetPositions(self._context, self._robot, q)
         R_WS = self._frame.CalcRotationMatrixInWorld(self._context).matrix()
         F = self._reaction_port.Eval(context)[self._weld_index]
-        f_S = F.translational() + R_WS.T @ (self._tool_mass * GRAVITY)
-        tau_S = F.rotational() + np.cross(self._p_SCm, R_WS.T @ (self._tool_mass * GRAVITY))
-        return np.r_[f_S, tau_S], R_WS
+        noise = self._noise_port.Eval(context) if self._noise_port.HasValue(context) else _ZERO6
+        w = _tool_on_environment(
+            F.rotational(),
+            F.translational(),
+            R_WS,
+            self._weight_W,
+            self._p_SCm,
+            self._bias,
+            self._noise_std,
+            noise,
+        )
+        return w, R_WS
 
     def _store(self, wrench_S: np.ndarray, R_WS: np.ndarray, state) -> None:
         state.get_mutable_vector(self._sensor_state).SetFromVector(wrench_S)
-        world = np.r_[R_WS @ wrench_S[:3], R_WS @ wrench_S[3:]]
-        state.get_mutable_vector(self._world_state).SetFromVector(world)
-
-    def _sample(self, context) -> tuple[np.ndarray, np.ndarray]:
-        w, R_WS = self._measure(context)
-        w = w + self._bias
-        if self._noise_port.HasValue(context):
-            w = w + self._noise_std * self._noise_port.Eval(context)
-        return w, R_WS
+        state.get_mutable_vector(self._world_state).SetFromVector(_rotate_wrench(R_WS, wrench_S))
 
     def _initialize(self, context, state) -> None:
         # Start the filter at the first reading so a run does not begin with a transient.
@@ -153,8 +209,16 @@ class ForceTorqueSensor(LeafSystem):
         self._store(w, R_WS, state)
 
     def _update(self, context, state) -> None:
+        t = context.get_time()
+        if self._dropout.active(t):
+            return  # A dropped-out sensor repeats its last sample (the bus delivers no news).
         w, R_WS = self._sample(context)
+        if self._nan.active(t):
+            self._store(np.full(6, np.nan), R_WS, state)
+            return
         prev = context.get_discrete_state(self._sensor_state).get_value()
+        if not np.all(np.isfinite(prev)):
+            prev = w  # Recovering from a fault: restart the filter at the fresh reading.
         self._store(prev + self._alpha * (w - prev), R_WS, state)
 
     # Stored port handles, for builders that wire this system by hand.
@@ -174,4 +238,4 @@ class ForceTorqueSensor(LeafSystem):
         return self._wrench_world_port
 
 
-__all__ = ["ForceTorqueSensor", "GRAVITY"]
+__all__ = ["ForceTorqueSensor", "GRAVITY", "SensorFaults", "Window"]

@@ -14,6 +14,8 @@ from pydrake.systems.primitives import Demultiplexer, MatrixGain, TrajectorySour
 from pydrake.trajectories import PiecewisePolynomial
 
 from ns_drake.runner import Logs
+from ns_drake.safety import SafetyMonitor
+from ns_drake.scenario import SafetyConfig
 from ns_drake.station import Station
 
 LOG_PERIOD_S = 0.002
@@ -28,6 +30,34 @@ def connect_controller(builder: DiagramBuilder, station: Station, controller: Le
     builder.Connect(
         controller.GetOutputPort("desired_state"), station.GetInputPort("rx90b.desired_state")
     )
+
+
+def add_safety_monitor(
+    builder: DiagramBuilder,
+    station: Station,
+    controller: LeafSystem,
+    X_WK,
+    force_directions,
+    safety: SafetyConfig,
+) -> SafetyMonitor:
+    """A SafetyMonitor on the station's measurements, latching the controller's stop."""
+    monitor = builder.AddNamedSystem(
+        "safety_monitor",
+        SafetyMonitor(
+            plant=station.plant,
+            robot=station.rx90b,
+            tcp_frame=station.tcp_frame,
+            X_WK=X_WK,
+            force_directions=np.asarray(force_directions),
+            config=safety,
+        ),
+    )
+    builder.Connect(station.GetOutputPort("rx90b.state"), monitor.GetInputPort("robot_state"))
+    builder.Connect(
+        station.GetOutputPort("ft_sensor.wrench_world"), monitor.GetInputPort("wrench_world")
+    )
+    builder.Connect(monitor.get_stop_output_port(), controller.GetInputPort("stop"))
+    return monitor
 
 
 def add_pose_reference(

@@ -203,6 +203,7 @@ class TaskSpaceController(LeafSystem):
         - xdot_desired
         - f_desired
         - fdot_desired
+        - stop (optional)
         output_ports:
         - desired_state
         - q_command
@@ -214,7 +215,9 @@ class TaskSpaceController(LeafSystem):
     station's ``ft_sensor.wrench_world``). ``x_desired`` is [theta; p] in the task frame K:
     theta a rotation vector of the tool relative to its attitude at initialization, p the
     TCP position; ``xdot_desired`` is [w; v] in K. ``f_desired``/``fdot_desired`` hold one
-    value per force axis. ``desired_state`` = [q_command; qdot_command] feeds the station's
+    value per force axis (saturated to ``max_force_n``). ``stop`` (optional, e.g. a
+    SafetyMonitor's) > 0.5 latches a safe stop; so does a non-finite state or wrench.
+    ``desired_state`` = [q_command; qdot_command] feeds the station's
     ``rx90b.desired_state``; all outputs come from discrete state updated at ``rate_hz``
     (no direct feedthrough). ``diagnostics`` is laid out as ``diagnostics_layout()``.
 
@@ -233,6 +236,8 @@ class TaskSpaceController(LeafSystem):
         gains: ControlGains,
         rate_hz: float = 4000.0,
         extra_state: int = 0,
+        max_force_n: float = np.inf,
+        stop_ramp_s: float = 0.05,
     ) -> None:
         """
         Args:
@@ -245,6 +250,11 @@ class TaskSpaceController(LeafSystem):
             gains: see ControlGains.
             rate_hz: update rate (the paper: 4 kHz).
             extra_state: size of a law's own state, appended to the force state.
+            max_force_n: desired forces are saturated to this (protects a specimen even
+                when a task asks for more).
+            stop_ramp_s: on a stop (the ``stop`` input, or a non-finite input), the joint
+                velocity command ramps linearly to zero over this time while the
+                position command integrates it, i.e. the arm comes to rest smoothly.
         """
         super().__init__()
         self._plant = plant
@@ -279,11 +289,15 @@ class TaskSpaceController(LeafSystem):
         self._xdot_port = self.DeclareVectorInputPort("xdot_desired", 6)
         self._f_port = self.DeclareVectorInputPort("f_desired", mf)
         self._fdot_port = self.DeclareVectorInputPort("fdot_desired", mf)
+        self._stop_port = self.DeclareVectorInputPort("stop", 1)  # optional
+        self._f_limit = float(max_force_n)
+        self._stop_ramp_s = float(stop_ramp_s)
 
         self._cmd = self.DeclareDiscreteState(2 * n)  # [q_cmd; qdot_cmd]
         # [f_filtered (m); integral of df (m); qdot_n filtered (n); the law's own state]
         self._force = self.DeclareDiscreteState(2 * mf + n + extra_state)
         self._attitude = self.DeclareDiscreteState(9)  # R_W0, the attitude at start.
+        self._stop_state = self.DeclareDiscreteState(2 + n)  # [stopped, t_stop, qdot_stop]
         self._layout = self._make_layout()
         self._diag = self.DeclareDiscreteState(self._layout["size"])
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
@@ -366,6 +380,13 @@ class TaskSpaceController(LeafSystem):
     def get_fdot_desired_input_port(self):
         return self._fdot_port
 
+    def get_stop_input_port(self):
+        return self._stop_port
+
+    def is_stopped(self, context) -> bool:
+        """Whether this controller's safe stop has been latched."""
+        return context.get_discrete_state(self._stop_state).get_value()[0] > 0
+
     def get_desired_state_output_port(self):
         return self._desired_state_port
 
@@ -412,8 +433,16 @@ class TaskSpaceController(LeafSystem):
         state.get_mutable_vector(self._attitude).SetFromVector(R_WT.ravel())
 
     def _update(self, context, state) -> None:
-        q = self._state_port.Eval(context)[: self._nq]
-        R_WT, p_WT, J_W = self._kinematics(q)
+        x = self._state_port.Eval(context)
+        f_W = self._wrench_port.Eval(context)[:3].copy()
+        stopped = context.get_discrete_state(self._stop_state).get_value()
+        stop_asked = self._stop_port.HasValue(context) and self._stop_port.Eval(context)[0] > 0.5
+        finite = np.all(np.isfinite(x)) and np.all(np.isfinite(f_W))
+        if stopped[0] > 0 or stop_asked or not finite:
+            self._safe_stop(context, state, stopped)
+            return
+        R_WT, p_WT, J_W = self._kinematics(x[: self._nq])
+        f_d = np.minimum(self._f_port.Eval(context), self._f_limit)
         self._step(
             J_W,
             R_WT,
@@ -421,8 +450,8 @@ class TaskSpaceController(LeafSystem):
             context.get_discrete_state(self._attitude).get_value().reshape(3, 3),
             self._x_port.Eval(context),
             self._xdot_port.Eval(context),
-            self._wrench_port.Eval(context)[:3].copy(),
-            self._f_port.Eval(context),
+            f_W,
+            f_d,
             self._fdot_port.Eval(context),
             self._cmd_value(context),
             context.get_discrete_state(self._force).get_value(),
@@ -430,6 +459,17 @@ class TaskSpaceController(LeafSystem):
         state.get_mutable_vector(self._cmd).SetFromVector(self._out_cmd)
         state.get_mutable_vector(self._force).SetFromVector(self._out_force)
         state.get_mutable_vector(self._diag).SetFromVector(self._out_diag)
+
+    def _safe_stop(self, context, state, stopped: np.ndarray) -> None:
+        """Holds the command: the velocity ramps to zero, the position integrates it."""
+        n, t = self._nv, context.get_time()
+        cmd = self._cmd_value(context)
+        if stopped[0] <= 0:
+            stopped = np.r_[1.0, t, cmd[n:]]
+            state.get_mutable_vector(self._stop_state).SetFromVector(stopped)
+        ramp = max(0.0, 1.0 - (t - stopped[1]) / self._stop_ramp_s)
+        qdot = stopped[2:] * ramp
+        state.get_mutable_vector(self._cmd).SetFromVector(np.r_[cmd[:n] + self._h * qdot, qdot])
 
     def _step(self, J_W, R_WT, p_WT, R_W0, x_d, xdot_d, f_W, f_d, fdot_d, cmd, fstate):
         """The control law: fill ``self._out_cmd``, ``_out_force`` and ``_out_diag``."""

@@ -151,6 +151,7 @@ class NullSpaceController(TaskSpaceController):
         - xdot_desired
         - f_desired
         - fdot_desired
+        - stop (optional)
         output_ports:
         - desired_state
         - q_command
@@ -177,6 +178,8 @@ class NullSpaceController(TaskSpaceController):
         priority: str = "position",
         rate_hz: float = 4000.0,
         coupling: str = "diagonal",
+        max_force_n: float = np.inf,
+        stop_ramp_s: float = 0.05,
     ) -> None:
         """
         Args:
@@ -192,6 +195,7 @@ class NullSpaceController(TaskSpaceController):
             coupling: "diagonal" solves each force axis with its own k_i (eq. 22-23, the
                 paper); "full" solves the force axes together through the matrix whose
                 diagonal the k_i are, removing the cross-coupling between axes.
+            max_force_n, stop_ramp_s: see TaskSpaceController.
         """
         if priority not in ("position", "force"):
             raise ValueError(f"priority must be 'position' or 'force', got {priority!r}")
@@ -206,6 +210,8 @@ class NullSpaceController(TaskSpaceController):
             force_directions=force_directions,
             gains=gains,
             rate_hz=rate_hz,
+            max_force_n=max_force_n,
+            stop_ramp_s=stop_ramp_s,
         )
         self._priority = priority
         self._coupling = coupling

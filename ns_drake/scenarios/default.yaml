@@ -65,7 +65,8 @@ contact_logo:
 # ligaments, flexion 0 -> 11.5 -> 0 deg at 2.75 deg/s peak, 3-D force 10-30 N per axis,
 # the paper's gains (PT1 0.1 s, c 250 kN/m, d 20, T 0.2 s) at 4 kHz.
 # Ligaments: Blankevoort law, stiffness per unit strain from the Lenhart 2015 knee model;
-# reference strains at 0 deg: ACL and collaterals taut, PCL slack in extension.
+# reference strains at 0 deg: the replica's ropes are tied with a small pretension (1%),
+# the PCL slightly slack in extension (as in a knee).
 # Insertions in the knee frames [m] (ns_drake/knee_geometry.py LIGAMENT_INSERTIONS).
 knee_flexion:
   <<: *common
@@ -94,25 +95,96 @@ knee_flexion:
     force_max_n: 30.0
     flexion_max_deg: 11.5
     flexion_rate_deg_s: 2.75
-    approach_gap_m: 0.0005
+    # Start at the reference pose, condyles resting on the plateau (0.2 mm nominal
+    # compression, see knee_geometry): the ropes' small pretension is carried by contact.
+    approach_gap_m: 0.0
   ligaments:
     acl:
       stiffness_n: 9840.0
-      reference_strain: 0.02
+      reference_strain: 0.01
       femur_insertion_m: [-0.011, -0.009, 0.002]
       tibia_insertion_m: [0.012, 0.003, -0.018]
     pcl:
       stiffness_n: 6000.0
-      reference_strain: -0.02
+      reference_strain: -0.01
       femur_insertion_m: [0.008, 0.009, -0.005]
       tibia_insertion_m: [-0.022, 0.000, -0.030]
     mcl:
       stiffness_n: 8000.0
-      reference_strain: 0.03
+      reference_strain: 0.01
       femur_insertion_m: [-0.005, 0.040, 0.003]
       tibia_insertion_m: [0.004, 0.026, -0.082]
     lcl:
       stiffness_n: 2400.0
-      reference_strain: 0.02
+      reference_strain: 0.01
       femur_insertion_m: [-0.003, -0.040, 0.001]
       tibia_insertion_m: [-0.012, -0.043, -0.058]
+
+# Knee laxity tests (issue #10, ns_drake/laxity.py, diagrams/knee_laxity.py): at each
+# flexion angle, flexion held by position control, a force ramp 0 -> task.force_max_n -> 0
+# along one anatomical axis, the other shear axis held at 0 N and the compression axis at
+# a preload of task.force_min_n (the pure zero version: task.force_min_n=0).
+# task.pause_s = settling hold at each angle, task.lead_in_s = hold at 0 deg at the start,
+# task.flexion_rate_deg_s = peak rate of the flexion moves between the angles.
+# Ligaments: Lenhart 2015 stiffness per unit strain, reference strains at 0 deg: ACL and
+# collaterals taut, PCL slack in extension.
+.laxity_acl: &laxity_acl
+  stiffness_n: 9840.0
+  reference_strain: 0.02
+  femur_insertion_m: [-0.011, -0.009, 0.002]
+  tibia_insertion_m: [0.012, 0.003, -0.018]
+.laxity_ligaments: &laxity_ligaments
+  acl: *laxity_acl
+  pcl:
+    stiffness_n: 6000.0
+    reference_strain: -0.02
+    femur_insertion_m: [0.008, 0.009, -0.005]
+    tibia_insertion_m: [-0.022, 0.000, -0.030]
+  mcl:
+    stiffness_n: 8000.0
+    reference_strain: 0.03
+    femur_insertion_m: [-0.005, 0.040, 0.003]
+    tibia_insertion_m: [0.004, 0.026, -0.082]
+  lcl:
+    stiffness_n: 2400.0
+    reference_strain: 0.02
+    femur_insertion_m: [-0.003, -0.040, 0.001]
+    tibia_insertion_m: [-0.012, -0.043, -0.058]
+knee_laxity: &knee_laxity
+  <<: *common
+  duration_s: 0.0
+  environment:
+    kind: knee
+    position_m: [0.55, 0.0, 0.35]
+    contact_modulus_pa: 1.44e8
+    friction: 0.02
+  controller:
+    kind: null_space
+    priority: position
+    force_coupling: full
+    rate_hz: 4000.0
+    c: 30000.0
+    d: 1.0
+    T: 0.1
+    force_filter_s: 0.02
+    contact_threshold_n: 0.5
+  task:
+    pause_s: 1.5
+    lead_in_s: 1.5
+    force_min_n: 20.0
+    force_max_n: 100.0
+    flexion_rate_deg_s: 10.0
+    approach_gap_m: 0.0
+  safety:
+    max_force_n: 250.0
+    max_force_axis_n: 200.0
+    max_torque_nm: 60.0
+  ligaments: *laxity_ligaments
+# The same knee with the ACL cut.
+knee_laxity_acl_deficient:
+  <<: *knee_laxity
+  ligaments:
+    <<: *laxity_ligaments
+    acl:
+      <<: *laxity_acl
+      enabled: false

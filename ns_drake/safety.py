@@ -1,0 +1,218 @@
+"""The safety monitor: limits that protect a specimen and a run that never lies.
+
+``SafetyMonitor`` samples the measured state and the F/T sensor and latches a stop at the
+first violation of: force magnitude, force per axis, torque magnitude, joint position
+margins, joint speed, TCP workspace (a sphere around the task frame's origin), sensor
+validity (NaN, or a reading repeated for ``stuck_samples`` samples: a dropout; a real
+sensor's noise never repeats exactly) and contact lost for longer than
+``contact_loss_s`` once contact had been made. Its ``stop`` output goes to the
+controller, which holds its command and ramps the joint velocity to zero within
+``stop_ramp_s``; its ``status`` output and ``stop_reason()`` say why, and the run's
+metrics.json carries that reason as ``status``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame, ModelInstanceIndex
+from pydrake.systems.framework import LeafSystem
+
+from ns_drake.scenario import SafetyConfig
+
+# Reason codes of the status output; messages are made by ``stop_reason``.
+OK, FORCE, FORCE_AXIS, TORQUE, JOINT_LIMIT, JOINT_SPEED, WORKSPACE, SENSOR_NAN = range(8)
+SENSOR_DROPOUT, CONTACT_LOST, STATE_NAN = 8, 9, 10
+
+# Discrete state layout.
+_TRIPPED, _CODE, _T_TRIP, _VALUE, _CONTACT_SEEN, _T_CONTACT, _STUCK, _T_ONSET = range(8)
+_LAST = 8  # 6 values: the previous wrench (dropout detection)
+# Contact counts as made once it has lasted this long (a start-up transient does not).
+CONTACT_CONFIRM_S = 0.05
+# A run that stopped ends this long after the stop ramp (the servo's settling).
+SETTLE_S = 0.1
+
+
+class SafetyMonitor(LeafSystem):
+    """Latches a safe stop on the first violated limit.
+
+    .. pydrake_system::
+
+        name: SafetyMonitor
+        input_ports:
+        - robot_state
+        - wrench_world
+        output_ports:
+        - stop
+        - status
+
+    ``robot_state`` is the robot's [q; v]; ``wrench_world`` the F/T sensor's
+    tool-on-environment wrench [f; tau] in world. ``stop`` is 1 from the first violation
+    on (latched), else 0. ``status`` = [tripped, reason code, time of the stop, the
+    offending value]; ``stop_reason(context)`` renders it as a sentence.
+    """
+
+    def __init__(
+        self,
+        *,
+        plant: MultibodyPlant,
+        robot: ModelInstanceIndex,
+        tcp_frame: Frame,
+        X_WK: RigidTransform,
+        force_directions: np.ndarray,
+        config: SafetyConfig,
+    ) -> None:
+        """
+        Args:
+            plant: the station's plant (a private context is made for the TCP pose).
+            robot: the robot model instance.
+            tcp_frame: the tool centre point, kept inside the workspace sphere.
+            X_WK: the task frame; its origin is the workspace sphere's centre.
+            force_directions: push directions d_i in K; contact = some d_i . f above the
+                contact threshold.
+            config: the scenario's safety section (limits).
+        """
+        super().__init__()
+        self._plant = plant
+        self._robot = robot
+        self._tcp = tcp_frame
+        self._context = plant.CreateDefaultContext()
+        self._nq = plant.num_positions(robot)
+        self._nv = plant.num_velocities(robot)
+        first = plant.get_joint(plant.GetJointIndices(robot)[0]).velocity_start()
+        cols = np.arange(self._nv) + first
+        margin = np.radians(config.joint_margin_deg)
+        self._q_lo = plant.GetPositionLowerLimits()[cols] + margin
+        self._q_hi = plant.GetPositionUpperLimits()[cols] - margin
+        self._v_max = config.max_joint_speed_fraction * plant.GetVelocityUpperLimits()[cols]
+        self._p_WK = np.array(X_WK.translation())
+        D = np.atleast_2d(np.asarray(force_directions, dtype=float))
+        self._D_W = (X_WK.rotation().matrix() @ D.T).T  # push directions in world
+        self._config = config
+        self._period = 1.0 / config.rate_hz
+
+        self._state_port = self.DeclareVectorInputPort("robot_state", self._nq + self._nv)
+        self._wrench_port = self.DeclareVectorInputPort("wrench_world", 6)
+        initial = np.zeros(_LAST + 6)
+        initial[_T_ONSET] = -1.0
+        self._state = self.DeclareDiscreteState(initial)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
+        self._stop_port = self.DeclareVectorOutputPort(
+            "stop",
+            1,
+            lambda c, out: out.SetAtIndex(0, self._value(c)[_TRIPPED]),
+            prerequisites_of_calc={self.xd_ticket()},
+        )
+        self._status_port = self.DeclareVectorOutputPort(
+            "status",
+            4,
+            lambda c, out: out.SetFromVector(self._value(c)[:4]),
+            prerequisites_of_calc={self.xd_ticket()},
+        )
+
+    def get_stop_output_port(self):
+        return self._stop_port
+
+    def get_status_output_port(self):
+        return self._status_port
+
+    def _value(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._state).get_value()
+
+    def _check(self, t: float, x: np.ndarray, w: np.ndarray, s: np.ndarray) -> tuple[int, float]:
+        """The first violated limit as (code, value), or (OK, 0)."""
+        c = self._config
+        q, v = x[: self._nq], x[self._nq :]
+        if not np.all(np.isfinite(x)):
+            return STATE_NAN, float("nan")
+        if not np.all(np.isfinite(w)):
+            return SENSOR_NAN, float("nan")
+        f, tau = w[:3], w[3:]
+        if (fn := float(np.linalg.norm(f))) > c.max_force_n:
+            return FORCE, fn
+        if (fa := float(np.max(np.abs(f)))) > c.max_force_axis_n:
+            return FORCE_AXIS, fa
+        if (tn := float(np.linalg.norm(tau))) > c.max_torque_nm:
+            return TORQUE, tn
+        out = np.nonzero((q < self._q_lo) | (q > self._q_hi))[0]
+        if len(out):
+            return JOINT_LIMIT, float(out[0] + 1)
+        fast = np.nonzero(np.abs(v) > self._v_max)[0]
+        if len(fast):
+            return JOINT_SPEED, float(fast[0] + 1)
+        self._plant.SetPositions(self._context, self._robot, q)
+        p = self._tcp.CalcPoseInWorld(self._context).translation()
+        if (r := float(np.linalg.norm(p - self._p_WK))) > c.workspace_radius_m:
+            return WORKSPACE, r
+        stuck = s[_STUCK] + 1 if np.array_equal(w, s[_LAST:]) else 0
+        s[_STUCK] = stuck
+        s[_LAST:] = w
+        if stuck >= c.stuck_samples:
+            return SENSOR_DROPOUT, float(stuck)
+        if c.contact_loss_s > 0:
+            in_contact = float(np.max(self._D_W @ f)) >= c.contact_threshold_n
+            if in_contact:
+                if s[_T_ONSET] < 0:
+                    s[_T_ONSET] = t
+                if t - s[_T_ONSET] >= CONTACT_CONFIRM_S:
+                    s[_CONTACT_SEEN], s[_T_CONTACT] = 1.0, t
+            else:
+                s[_T_ONSET] = -1.0
+                if s[_CONTACT_SEEN] > 0 and t - s[_T_CONTACT] > c.contact_loss_s:
+                    return CONTACT_LOST, t - s[_T_CONTACT]
+        return OK, 0.0
+
+    def _update(self, context, state) -> None:
+        s = self._value(context).copy()
+        if s[_TRIPPED] > 0 or not self._config.enabled:
+            return
+        t = context.get_time()
+        code, value = self._check(
+            t, self._state_port.Eval(context), self._wrench_port.Eval(context), s
+        )
+        if code != OK:
+            s[_TRIPPED], s[_CODE], s[_T_TRIP], s[_VALUE] = 1.0, code, t, value
+        state.get_mutable_vector(self._state).SetFromVector(s)
+
+    def stop_reason(self, context) -> str | None:
+        """The reason of a latched stop as one sentence, or None while all is well."""
+        s = self._value(context)
+        if s[_TRIPPED] <= 0:
+            return None
+        return describe(int(s[_CODE]), float(s[_VALUE]), float(s[_T_TRIP]), self._config)
+
+    def run_finished(self, context) -> str | None:
+        """For a simulator monitor: the reason once the arm has come to rest.
+
+        That is the stop ramp plus SETTLE_S for the servo to follow it (the log then shows
+        the whole stop).
+        """
+        s = self._value(context)
+        end = s[_T_TRIP] + self._config.stop_ramp_s + SETTLE_S
+        if s[_TRIPPED] > 0 and context.get_time() >= end:
+            return self.stop_reason(context)
+        return None
+
+
+def describe(code: int, value: float, t: float, c: SafetyConfig) -> str:
+    """One sentence per reason code, naming the limit's scenario key."""
+    what = {
+        FORCE: f"force {value:.1f} N over safety.max_force_n = {c.max_force_n:g} N",
+        FORCE_AXIS: f"force {value:.1f} N on one axis over safety.max_force_axis_n = "
+        f"{c.max_force_axis_n:g} N",
+        TORQUE: f"torque {value:.2f} Nm over safety.max_torque_nm = {c.max_torque_nm:g} Nm",
+        JOINT_LIMIT: f"joint {value:.0f} within safety.joint_margin_deg = "
+        f"{c.joint_margin_deg:g} deg of its limit",
+        JOINT_SPEED: f"joint {value:.0f} faster than safety.max_joint_speed_fraction = "
+        f"{c.max_joint_speed_fraction:g} of its limit",
+        WORKSPACE: f"TCP {value:.3f} m from the task origin, over safety.workspace_radius_m = "
+        f"{c.workspace_radius_m:g} m",
+        SENSOR_NAN: "F/T sensor reading is NaN",
+        SENSOR_DROPOUT: f"F/T sensor dropout: {value:.0f} identical samples "
+        f"(safety.stuck_samples = {c.stuck_samples})",
+        CONTACT_LOST: f"contact lost for {value:.2f} s (safety.contact_loss_s = "
+        f"{c.contact_loss_s:g} s)",
+        STATE_NAN: "robot state is NaN",
+    }.get(code, f"unknown reason {code}")
+    return f"safe stop at t = {t:.3f} s: {what}"
