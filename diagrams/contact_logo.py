@@ -32,7 +32,11 @@ def main(argv: list[str] | None = None) -> int:
     meshcat = runner.make_meshcat(args)
 
     metrics, log, cd = contact_experiment.run(
-        scenario, meshcat=meshcat, record=args.record, progress=not args.no_progress
+        scenario,
+        meshcat=meshcat,
+        record=args.record,
+        progress=not args.no_progress,
+        sliders=args.meshcat,
     )
     runner.write_results(args.out, metrics, log, scenario)
     plot_contact(args.out, log, cd.task.t_task_start_s)

@@ -34,6 +34,7 @@ def run_one(args: argparse.Namespace, priority: str, out: Path) -> dict:
         scenario,
         meshcat=meshcat,
         progress=not args.no_progress,
+        sliders=args.meshcat,
         record=None if args.record is None else _record_path(args.record, priority, args),
     )
     runner.write_results(out, metrics, log, scenario)

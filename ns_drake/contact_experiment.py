@@ -26,10 +26,12 @@ from ns_drake.safety import SafetyMonitor
 from ns_drake.scenario import Scenario
 from ns_drake.station import Station, make_station
 from ns_drake.tasks import TaskTrajectories, make_contact_task
+from ns_drake.visualization import TcpTrace, desired_path_in_world
 from ns_drake.wiring import (
     add_force_reference,
     add_pose_reference,
     add_safety_monitor,
+    add_sliders,
     add_standard_logs,
     connect_controller,
 )
@@ -106,8 +108,13 @@ def build_contact_diagram(
     scenario: Scenario,
     meshcat: Meshcat | None = None,
     task: TaskTrajectories | None = None,
+    sliders: bool = False,
 ) -> ContactDiagram:
-    """Station + contact controller + references + logs, ready to simulate."""
+    """Station + contact controller + references + logs, ready to simulate.
+
+    With a ``meshcat``, the desired and actual TCP paths are drawn; ``sliders`` adds the
+    speed-scale and force-scale sliders (for a live view).
+    """
     task = make_task(scenario) if task is None else task
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, meshcat))
@@ -118,9 +125,26 @@ def build_contact_diagram(
     # theta = 0 holds the start attitude.
     selection = np.zeros((6, 2))
     selection[3, 0] = selection[4, 1] = 1.0
-    path = add_pose_reference(builder, task.position, selection, controller, "path_reference")
-    force = add_force_reference(builder, task.force, controller)
+    clock, scale = (None, None)
+    if meshcat is not None and sliders:
+        clock, scale = add_sliders(builder, meshcat, scenario.controller.rate_hz, 1)
+    path = add_pose_reference(
+        builder, task.position, selection, controller, "path_reference", clock=clock
+    )
+    force = add_force_reference(builder, task.force, controller, clock=clock, scale=scale)
     connect_controller(builder, station, controller)
+    if meshcat is not None:
+        trace = builder.AddNamedSystem(
+            "tcp_trace",
+            TcpTrace(
+                meshcat=meshcat,
+                plant=station.plant,
+                robot=station.rx90b,
+                tcp_frame=station.tcp_frame,
+                desired_W=desired_path_in_world(task.position, X_WK, rows=(0, 1)),
+            ),
+        )
+        builder.Connect(station.GetOutputPort("rx90b.state"), trace.get_input_port())
     monitor = add_safety_monitor(
         builder, station, controller, X_WK, CONTACT_FORCE_DIRECTIONS, scenario.safety
     )
@@ -177,12 +201,13 @@ def run(
     meshcat: Meshcat | None = None,
     record=None,
     progress: bool = False,
+    sliders: bool = False,
 ) -> tuple[dict, dict[str, np.ndarray], ContactDiagram]:
     """Builds and simulates the experiment; returns (metrics, log, diagram handles).
 
     Never raises for a fault inside the run: the metrics' ``status`` says how it ended.
     """
-    cd = build_contact_diagram(scenario, meshcat)
+    cd = build_contact_diagram(scenario, meshcat, sliders=sliders)
     duration = scenario.duration_s or cd.task.duration_s
     outcome = runner.simulate(
         cd.diagram,

@@ -30,11 +30,13 @@ from ns_drake.safety import SafetyMonitor
 from ns_drake.scenario import Scenario
 from ns_drake.station import Station, make_station
 from ns_drake.tasks import TaskTrajectories, make_knee_task
+from ns_drake.visualization import LigamentLines
 from ns_drake.wiring import (
     LOG_PERIOD_S,
     add_force_reference,
     add_pose_reference,
     add_safety_monitor,
+    add_sliders,
     add_standard_logs,
     connect_controller,
 )
@@ -100,9 +102,16 @@ class KneeDiagram:
 
 
 def build_knee_diagram(
-    scenario: Scenario, meshcat: Meshcat | None = None, task: TaskTrajectories | None = None
+    scenario: Scenario,
+    meshcat: Meshcat | None = None,
+    task: TaskTrajectories | None = None,
+    sliders: bool = False,
 ) -> KneeDiagram:
-    """Station (knee + ligaments) + multi-force controller + references + logs."""
+    """Station (knee + ligaments) + multi-force controller + references + logs.
+
+    With a ``meshcat``, the ligaments are drawn coloured by tension; ``sliders`` adds the
+    speed-scale and force-scale sliders (for a live view).
+    """
     task = make_task(scenario) if task is None else task
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, meshcat))
@@ -111,9 +120,23 @@ def build_knee_diagram(
     # The flexion angle theta becomes the rotation vector theta * axis of x_desired.
     selection = np.zeros((6, 1))
     selection[:3, 0] = FLEXION_AXIS_IN_KNEE_FRAME
-    pose = add_pose_reference(builder, task.position, selection, controller, "flexion_reference")
-    force = add_force_reference(builder, task.force, controller)
+    clock, scale = (None, None)
+    if meshcat is not None and sliders:
+        clock, scale = add_sliders(builder, meshcat, scenario.controller.rate_hz, 3)
+    pose = add_pose_reference(
+        builder, task.position, selection, controller, "flexion_reference", clock=clock
+    )
+    force = add_force_reference(builder, task.force, controller, clock=clock, scale=scale)
     connect_controller(builder, station, controller)
+    if meshcat is not None:
+        lines = builder.AddNamedSystem(
+            "ligament_lines",
+            LigamentLines(meshcat=meshcat, plant=station.plant, ligaments=station.ligaments),
+        )
+        builder.Connect(station.GetOutputPort("plant.state"), lines.GetInputPort("plant_state"))
+        builder.Connect(
+            station.GetOutputPort("ligaments.state"), lines.GetInputPort("ligament_state")
+        )
     monitor = add_safety_monitor(
         builder, station, controller, X_WK, KNEE_FORCE_DIRECTIONS, scenario.safety
     )
@@ -181,12 +204,13 @@ def run(
     meshcat: Meshcat | None = None,
     record=None,
     progress: bool = False,
+    sliders: bool = False,
 ) -> tuple[dict, dict[str, np.ndarray], KneeDiagram]:
     """Builds and simulates the experiment; returns (metrics, log, diagram handles).
 
     Never raises for a fault inside the run: the metrics' ``status`` says how it ended.
     """
-    kd = build_knee_diagram(scenario, meshcat)
+    kd = build_knee_diagram(scenario, meshcat, sliders=sliders)
     duration = scenario.duration_s or kd.task.duration_s
     outcome = runner.simulate(
         kd.diagram,

@@ -290,6 +290,13 @@ class BlankevoortLigaments(LeafSystem):
         """(n, 3) tibia insertion points in the tibia body frame [m]."""
         return self._p_T.copy()
 
+    def world_insertions(self, plant: MultibodyPlant, context) -> tuple[np.ndarray, np.ndarray]:
+        """Femur and tibia insertion points in world (n x 3 each) in a plant context."""
+        world = plant.world_frame()
+        p_WF = plant.CalcPointsPositions(context, self._femur_frame, self._p_F_cols, world)
+        p_WT = plant.CalcPointsPositions(context, self._tibia_frame, self._p_T_cols, world)
+        return p_WF.T, p_WT.T
+
     def get_plant_state_input_port(self):
         return self._state_port
 

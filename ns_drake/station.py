@@ -7,6 +7,7 @@ it without touching its internals:
     inputs:   rx90b.desired_state        [q_cmd; qdot_cmd] for the joint servo (12)
               applied_spatial_force      extra ExternallyAppliedSpatialForce list
     outputs:  rx90b.state                measured [q; v] (12)
+              plant.state                the whole plant's [q; v] (e.g. for drawing)
               ft_sensor.wrench           tool-on-environment wrench, sensor frame (6)
               ft_sensor.wrench_world     the same, expressed in world (6)
               contact_results, body_poses, reaction_forces, query_object
@@ -24,8 +25,16 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.common import RandomDistribution
-from pydrake.geometry import Meshcat, ProximityProperties, RoleAssign, SceneGraph
+from pydrake.geometry import (
+    Meshcat,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    ProximityProperties,
+    RoleAssign,
+    SceneGraph,
+)
 from pydrake.math import RigidTransform
+from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
@@ -49,7 +58,6 @@ from pydrake.systems.primitives import (
     TrajectorySource,
 )
 from pydrake.trajectories import PiecewisePolynomial
-from pydrake.visualization import AddDefaultVisualization
 
 from ns_drake.scenario import Scenario
 from ns_drake.sensors import ForceTorqueSensor, SensorFaults, Window
@@ -243,10 +251,24 @@ class Station(Diagram):
             )
 
         if meshcat is not None:
-            AddDefaultVisualization(builder, meshcat=meshcat)
+            # Meshcat only (no LCM publishers): the illustration geometry and the
+            # contact force arrows (hydroelastic and point).
+            MeshcatVisualizer.AddToBuilder(
+                builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 32)
+            )
+            # Look at the work area (the environment, or the flange's reach) from the front.
+            target = np.asarray(env.position_m) if env.kind != "none" else np.array([0.5, 0, 0.6])
+            meshcat.SetCameraPose(target + [0.75, -0.95, 0.55], target)
+            ContactVisualizer.AddToBuilder(
+                builder,
+                plant,
+                meshcat,
+                ContactVisualizerParams(publish_period=1 / 32, newtons_per_meter=200.0),
+            )
 
         builder.ExportInput(plant.get_desired_state_input_port(self.rx90b), "rx90b.desired_state")
         builder.ExportOutput(plant.get_state_output_port(self.rx90b), "rx90b.state")
+        builder.ExportOutput(plant.get_state_output_port(), "plant.state")
         builder.ExportOutput(plant.get_net_actuation_output_port(self.rx90b), "rx90b.net_actuation")
         builder.ExportOutput(self.sensor.get_wrench_sensor_output_port(), "ft_sensor.wrench")
         builder.ExportOutput(self.sensor.get_wrench_world_output_port(), "ft_sensor.wrench_world")

@@ -63,7 +63,7 @@ RESULTS_CSV = "results.csv"
 SURFACE_KEY = "environment.surface_offset_m"
 # The study sets the seed of every trial; a --param or --set on it would be overwritten.
 PER_TRIAL_KEYS = ("seed",)
-# Identity columns of a row; metrics of the same name do not overwrite them.
+# Identity columns of a row: never offered as a --measure.
 _ID_COLUMNS = ("trial_id", "experiment", "duration_s", "sets")
 _INT = re.compile(r"^[-+]?\d+$")
 

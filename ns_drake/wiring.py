@@ -9,7 +9,7 @@ of helpers serves the contact and the knee experiments and any user diagram.
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 from pydrake.systems.primitives import Demultiplexer, MatrixGain, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
@@ -17,6 +17,7 @@ from ns_drake.runner import Logs
 from ns_drake.safety import SafetyMonitor
 from ns_drake.scenario import SafetyConfig
 from ns_drake.station import Station
+from ns_drake.visualization import ForceScale, SliderClock, WarpedTrajectorySource
 
 LOG_PERIOD_S = 0.002
 
@@ -66,14 +67,16 @@ def add_pose_reference(
     selection: np.ndarray,
     controller: LeafSystem,
     name: str = "pose_reference",
-) -> TrajectorySource:
+    clock: OutputPort | None = None,
+) -> LeafSystem:
     """A task trajectory s(t) (m values) mapped into the 6-D x_desired / xdot_desired.
 
     ``selection`` (6 x m) places the trajectory's values in [theta; p] of the task frame
     (and, the same, their rates in [w; v]); rows it leaves at zero hold the start pose.
+    With a ``clock`` ([tau; s], e.g. a speed slider's) the trajectory runs on that time.
     """
     m = traj.rows()
-    source = builder.AddNamedSystem(name, TrajectorySource(traj, 1, True))  # [s; sdot]
+    source = _trajectory_source(builder, traj, name, clock)  # [s; sdot]
     pick_x = np.hstack((selection, np.zeros((6, m))))
     pick_xdot = np.hstack((np.zeros((6, m)), selection))
     to_x = builder.AddNamedSystem(f"{name}.x_desired", MatrixGain(pick_x))
@@ -85,20 +88,47 @@ def add_pose_reference(
     return source
 
 
+def _trajectory_source(builder, traj, name: str, clock: OutputPort | None) -> LeafSystem:
+    if clock is None:
+        return builder.AddNamedSystem(name, TrajectorySource(traj, 1, True))
+    source = builder.AddNamedSystem(name, WarpedTrajectorySource(traj))
+    builder.Connect(clock, source.get_input_port())
+    return source
+
+
 def add_force_reference(
     builder: DiagramBuilder,
     traj: PiecewisePolynomial,
     controller: LeafSystem,
     name: str = "force_reference",
-) -> TrajectorySource:
-    """A force trajectory (one row per force axis) into f_desired and fdot_desired."""
+    clock: OutputPort | None = None,
+    scale: LeafSystem | None = None,
+) -> LeafSystem:
+    """A force trajectory (one row per force axis) into f_desired and fdot_desired.
+
+    ``clock`` warps its time (see add_pose_reference); ``scale`` (e.g. a ForceScale
+    slider system) is inserted between the trajectory and the controller.
+    """
     m = traj.rows()
-    source = builder.AddNamedSystem(name, TrajectorySource(traj, 1, True))  # [f; fdot]
+    source = _trajectory_source(builder, traj, name, clock)  # [f; fdot]
     split = builder.AddNamedSystem(f"{name}.split", Demultiplexer([m, m]))
-    builder.Connect(source.get_output_port(), split.get_input_port())
+    if scale is None:
+        builder.Connect(source.get_output_port(), split.get_input_port())
+    else:
+        builder.Connect(source.get_output_port(), scale.get_input_port())
+        builder.Connect(scale.get_output_port(), split.get_input_port())
     builder.Connect(split.get_output_port(0), controller.GetInputPort("f_desired"))
     builder.Connect(split.get_output_port(1), controller.GetInputPort("fdot_desired"))
     return source
+
+
+def add_sliders(builder: DiagramBuilder, meshcat, rate_hz: float, force_axes: int):
+    """Meshcat sliders for the speed scale (a warped clock) and the force level."""
+    clock = builder.AddNamedSystem(
+        "speed_slider", SliderClock(meshcat=meshcat, period=1.0 / rate_hz)
+    )
+    scale = builder.AddNamedSystem("force_slider", ForceScale(meshcat=meshcat, size=2 * force_axes))
+    return clock.get_output_port(), scale
 
 
 def add_standard_logs(

@@ -25,10 +25,11 @@ A note on Raibert-Craig on velocity level: on a six-joint arm whose position row
 force directions together span all six task rows (both experiments here), J^-1 maps each
 Cartesian row exactly, so the force loop does not disturb the position rows at all: away
 from singularities the law coincides with the null-space law with ``coupling="full"``
-(N_x J_p^T d_i spans the same joint directions as the force columns of J^-1). The paper's
-objections to eq. 1 concern its torque-level form (the kinematic instability of
-J^-1 with J^T mixing, An and Hollerbach) and non-square tasks; the baseline is kept to
-show exactly that equivalence.
+(N_x J_p^T d_i spans the same joint directions as the force columns of J^-1; measured:
+identical runs on the flat probe, tests/test_baselines.py). The instability the paper
+cites for eq. 1 (its refs. 24, 25) and the cross coupling Fisher and Mujtaba trace to the
+full-rank Jacobian belong to its torque-level form and to tasks whose rows do not split
+the space; the baseline is kept to show that equivalence on velocity level.
 """
 
 from __future__ import annotations
@@ -68,6 +69,7 @@ __all__ = [
     "admittance_step",
     "task_jacobians",
     "closed_loop_coupling",
+    "split_coupling",
 ]
 
 
@@ -793,15 +795,15 @@ def closed_loop_coupling(
     qdot_x: np.ndarray,
     qdot_n: np.ndarray,
 ) -> dict[str, np.ndarray]:
-    """What the force loop does to the position rows, sample by sample.
+    """What a controller's force loop did to its position rows, sample by sample.
 
     For logged Jacobians J (N, 6, n) and the logged position- and force-driven joint
     velocities (the diagnostics' ``qdot_x``, ``qdot_n``), returns per sample:
     ``cartesian_dot`` = (S_x J qdot_x) . (S_x J qdot_n), which is eq. 32 for
-    Fisher-Mujtaba and eq. 34 for the null-space split; ``joint_dot`` = qdot_x . qdot_n
-    (eq. 35); ``crosstalk`` = |S_x J qdot_n|, the position-row velocity the force loop
-    causes (m/s and rad/s mixed, as the rows are); and the cosine of the Cartesian pair
-    (``cartesian_cos``, 0 where either is zero).
+    Fisher-Mujtaba and eq. 34 for the null-space split; ``cartesian_cos``, the same
+    divided by both norms (0 where either vanishes); ``joint_dot`` = qdot_x . qdot_n
+    (eq. 35); ``crosstalk_rows`` = S_x J qdot_n (N, len(position_axes)), the velocity of
+    each position row that the force loop causes, and ``crosstalk``, its norm.
     """
     S = np.asarray(position_axes, dtype=int)
     Jx = J[:, S, :]
@@ -814,5 +816,48 @@ def closed_loop_coupling(
         "cartesian_dot": dot,
         "cartesian_cos": cos,
         "joint_dot": np.einsum("ki,ki->k", qdot_x, qdot_n),
+        "crosstalk_rows": b,
         "crosstalk": np.linalg.norm(b, axis=1),
     }
+
+
+def split_coupling(
+    J: np.ndarray,
+    position_axes: Sequence[int],
+    force_directions: Sequence[Sequence[float]],
+    qdot_x: np.ndarray,
+    qdot_n: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """Eq. 32 against eq. 34/35 on the same configurations and the same velocities.
+
+    From a null-space (position priority) run's logged Jacobians J (N, 6, n) and joint
+    velocities, recovers the position-driven Cartesian velocity xdot_x = S_x J qdot_x and
+    the force-driven one xdot_f (qdot_n = N_x J_p^T D^T xdot_f, solved through
+    G = D J_p N_x J_p^T D^T; exact for the diagonal and the full coupling), then
+    evaluates with ``ns_drake.control.projections`` what each split would do with them:
+    ``eq32`` (Fisher-Mujtaba, S_f J = D J_p), ``eq34`` and ``eq35`` (null space), each
+    divided by the norms of the two addends without the projection (|xdot_x| times
+    |S_x J J_p^T D^T xdot_f| for the Cartesian ones, |J_x^# xdot_x| |J_p^T D^T xdot_f| for
+    eq. 35), so they read as cosines; 0 where an addend vanishes.
+    """
+    S = list(position_axes)
+    D = np.atleast_2d(np.asarray(force_directions, dtype=float))
+    S_x = proj.selection_matrix(S)
+    S_f = np.hstack([np.zeros((D.shape[0], 3)), D])
+    out = {key: np.zeros(len(J)) for key in ("eq32", "eq34", "eq35")}
+    for i, (Ji, qx, qn) in enumerate(zip(J, qdot_x, qdot_n, strict=True)):
+        Jx = S_x @ Ji
+        JpD = Ji[3:].T @ D.T
+        N_x = proj.null_space_projector(Jx)
+        G = JpD.T @ N_x @ JpD
+        xdot_f = np.linalg.lstsq(G, JpD.T @ qn, rcond=None)[0]
+        xdot_x = Jx @ qx
+        xdot_f6 = S_f.T @ xdot_f  # J^T xdot_f6 = J_p^T D^T xdot_f
+        ref = np.linalg.norm(xdot_x) * np.linalg.norm(Jx @ (JpD @ xdot_f))
+        if ref > 1e-300:
+            out["eq32"][i] = proj.fisher_mujtaba_coupling(Ji, S_x, S_f, xdot_x, xdot_f) / ref
+            out["eq34"][i] = proj.null_space_cartesian_coupling(Ji, S_x, xdot_x, xdot_f6) / ref
+        ref_q = np.linalg.norm(proj.pinv(Jx) @ xdot_x) * np.linalg.norm(JpD @ xdot_f)
+        if ref_q > 1e-300:
+            out["eq35"][i] = proj.null_space_joint_coupling(Ji, S_x, xdot_x, xdot_f6) / ref_q
+    return out
