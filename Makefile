@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint format venv clean
+.PHONY: demo test browser lint format venv clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -15,10 +15,16 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(PY) diagrams/station_demo.py --record results/station_demo/replay.html
+	$(PY) diagrams/contact_logo.py --record results/contact_logo/replay.html
 
-test: $(STAMP)
+test: $(STAMP) browser
 	$(PY) -m pytest -q
+
+# Headless Chromium (Debian `chromium`, ~15 s once, then a no-op) for tests/test_browser.py.
+# Where it cannot be installed (no apt-get, not root) the script says why and `make test`
+# goes on: the browser tests then fail with the same advice rather than being skipped.
+browser:
+	@bash scripts/install_chromium.sh || true
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check ns_drake diagrams scripts tests

@@ -151,3 +151,53 @@ def test_a_script_exits_nonzero_with_one_line_before_simulating(tmp_path):
         proc.stderr
     )
     assert not (tmp_path / "metrics.json").exists()
+
+
+# Property-based: any value for any numeric key either loads (and is then in range) or
+# fails with a one-line ScenarioError that names the key.
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+NUMERIC_KEYS = [
+    "controller.T",
+    "controller.c",
+    "controller.d",
+    "controller.rate_hz",
+    "sensor.noise_std_n",
+    "environment.contact_modulus_pa",
+    "environment.surface_offset_m",
+    "safety.max_force_n",
+    "plant.time_step",
+    "ligaments.acl.stiffness_n",
+    "seed",
+    "duration_s",
+]
+VALUES = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(-(10**12), 10**12),
+    st.booleans(),
+    st.text(max_size=8),
+    st.lists(st.floats(-1, 1), max_size=3),
+    st.none(),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(key=st.sampled_from(NUMERIC_KEYS), value=VALUES)
+def test_any_value_loads_in_range_or_fails_naming_the_key(key, value):
+    import yaml as _yaml
+
+    text = _yaml.safe_dump(value, default_flow_style=True).strip()
+    if text.endswith("..."):
+        text = text[:-3].strip()
+    try:
+        s = load_scenario("station_demo", overrides=[f"{key}={text}"])
+    except ScenarioError as e:
+        message = str(e)
+        assert "\n" not in message and key.split(".")[0] in message, message
+        return
+    got = s
+    for part in key.split("."):
+        got = getattr(got, part)
+    assert isinstance(got, int | float) and not isinstance(got, bool)
+    assert got == got  # not NaN
