@@ -116,7 +116,7 @@ class SensorConfig:
 class EnvironmentConfig:
     """What the robot touches. The controller knows none of these numbers."""
 
-    kind: str = _choice("none", "none", "flat", "plateau", "knee")
+    kind: str = _choice("none", "none", "flat", "corner", "plateau", "knee")
     position_m: list[float] = _vec([0.55, 0.0, 0.10], 3, -2.0, 2.0, doc="model origin")
     contact_modulus_pa: float = _num(2.5e5, 1e3, 1e11, lo_open=True)
     surface_offset_m: float = _num(0.0, -0.05, 0.05, doc="surface shift along its normal")

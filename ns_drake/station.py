@@ -76,6 +76,10 @@ _SETUPS = {
         "package://ns_drake_models/contact/femur_replica.sdf",
         "package://ns_drake_models/contact/tibia_plateau.sdf",
     ),
+    "corner": (
+        "package://ns_drake_models/tools/probe.sdf",
+        "package://ns_drake_models/environment/corner.sdf",
+    ),
     "knee": (
         "package://ns_drake_models/knee/femur.sdf",
         "package://ns_drake_models/knee/tibia.sdf",

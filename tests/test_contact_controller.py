@@ -68,9 +68,10 @@ def test_force_step_matches_the_designed_dynamics(stiffness, matched_run):
         f0=F0,
         f1=F1,
         duration_s=DURATION - STEP_AT,
+        dissipation_s=scenario.environment.relaxation_time_s,
     )
-    # Measured on this plant: k = c: 27.6% vs model 29.7%; k = c/2: 24.7% vs 25.1%. The
-    # model has a perfect servo and no one-step plant delay, hence the tolerance.
+    # Measured on this plant: k = c: 27.6% vs model 27.9%; k = c/2: 24.7%. The model has
+    # a perfect servo and no one-step plant delay, hence the tolerance.
     assert abs(overshoot - model.overshoot) < 0.05, (overshoot, model.overshoot)
     assert abs(settling - model.settling_time_s) < 0.25 * model.settling_time_s, (
         settling,

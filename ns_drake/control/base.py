@@ -142,7 +142,8 @@ def force_demand(f_meas, f_prev, i_prev, f_d, fdot_d, P):
     """
     f_filt = f_prev + P[P_ALPHA_F] * (f_meas - f_prev)
     df = f_d - f_filt
-    in_contact = f_filt >= P[P_THRESH]
+    # |f|: a shear axis (knee) may carry either sign; a push axis reads ~0 out of contact.
+    in_contact = np.abs(f_filt) >= P[P_THRESH]
     integral = np.where(in_contact, i_prev + P[P_H] * df, i_prev)
     integral = np.minimum(np.maximum(integral, -P[P_ILIM]), P[P_ILIM])
     level = np.maximum(np.abs(f_d), np.abs(f_filt)) / max(P[P_THRESH], 1e-9)

@@ -25,8 +25,9 @@ A note on Raibert-Craig on velocity level: on a six-joint arm whose position row
 force directions together span all six task rows (both experiments here), J^-1 maps each
 Cartesian row exactly, so the force loop does not disturb the position rows at all: away
 from singularities the law coincides with the null-space law with ``coupling="full"``
-(N_x J_p^T d_i spans the same joint directions as the force columns of J^-1; measured:
-identical runs on the flat probe, tests/test_baselines.py). The instability the paper
+(N_x J_p^T d_i spans the same joint directions as the force columns of J^-1), up to that
+law's k_n_min guard on its solve (~1% with the knee's three axes, nothing with one:
+the flat-probe runs of tests/test_baselines.py are identical). The instability the paper
 cites for eq. 1 (its refs. 24, 25) and the cross coupling Fisher and Mujtaba trace to the
 full-rank Jacobian belong to its torque-level form and to tasks whose rows do not split
 the space; the baseline is kept to show that equivalence on velocity level.

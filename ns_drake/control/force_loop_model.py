@@ -5,8 +5,9 @@ stiffness k (f = k * penetration), the PT1 filter of the measured force (time co
 tau), and the controller commanding the velocity (fdot_d + 2d/T df + 1/T^2 int df) / c
 into the surface. With k = c and no filter this is eq. 26, a PT2 with a zero at
 -1/(2dT) (so a step overshoots even at d > 1); the filter inside the loop adds phase lag
-and overshoot, and k/c scales the loop gain. The model is discretised at the
-controller's rate like the LeafSystem, with a perfect servo.
+and overshoot, and k/c scales the loop gain; the contact's own damping (Drake's
+relaxation time) adds a little phase lead. The model is discretised at the controller's
+rate like the LeafSystem, with a perfect servo.
 """
 
 from __future__ import annotations
@@ -36,20 +37,27 @@ def force_step_response(
     rate_hz: float = 4000.0,
     duration_s: float = 2.0,
     band: float = 0.02,
+    dissipation_s: float = 0.0,
 ) -> StepResponse:
-    """Response of the measured force to a desired-force step f0 -> f1 at t = 0."""
+    """Response of the measured force to a desired-force step f0 -> f1 at t = 0.
+
+    ``dissipation_s`` makes the environment a Kelvin-Voigt element f = k (x + tau xdot),
+    which is how Drake's SAP contact damps (its ``relaxation_time`` property).
+    """
     h = 1.0 / rate_hz
     n = int(round(duration_s / h))
     alpha = 1.0 if filter_s <= 0 else 1.0 - np.exp(-h / filter_s)
-    f, f_filt, integral = f0, f0, 0.0
+    x, v = f0 / k, 0.0
+    f_filt, integral = f0, 0.0
     out = np.empty(n)
     for i in range(n):
+        f = k * (x + dissipation_s * v)
         f_filt += alpha * (f - f_filt)
         df = f1 - f_filt
         integral += h * df
         v = ((2.0 * d / T) * df + integral / (T * T)) / c
-        f += k * v * h
-        out[i] = f
+        x += v * h
+        out[i] = k * (x + dissipation_s * v)
     t = (np.arange(n) + 1) * h
     return StepResponse(t, out, *step_measures(t, out, f0, f1, band))
 

@@ -36,6 +36,21 @@ flat_contact:
   task:
     approach_gap_m: 0.002
 
+# A probe in an inside corner (floor and two walls), three linear point-contact springs of
+# known stiffness: multi-axis force steps against the PT2 design.
+corner_contact:
+  <<: *common
+  duration_s: 4.0
+  plant:
+    time_step: 0.001
+    discrete_contact_approximation: sap
+    contact_model: point
+  environment:
+    kind: corner
+    position_m: [0.55, 0.05, 0.20]
+    point_stiffness_n_m: 10000.0
+    friction: 0.0
+
 # The paper's contact experiment (Table 1): femur replica on the oversized tibia plateau,
 # logo at 20 mm/s, normal force 10-50 N, the paper's gains (PT1 0.04 s, c 10 kN/m, d 1.2,
 # T 0.16 s) at 4 kHz. duration_s 0 = the whole task.
@@ -155,7 +170,7 @@ knee_laxity: &knee_laxity
   duration_s: 0.0
   environment:
     kind: knee
-    position_m: [0.55, 0.0, 0.35]
+    position_m: [0.70, 0.0, 0.35]
     contact_modulus_pa: 1.44e8
     friction: 0.02
   controller:
@@ -163,10 +178,11 @@ knee_laxity: &knee_laxity
     priority: position
     force_coupling: full
     rate_hz: 4000.0
-    c: 30000.0
+    c: 10000.0
     d: 1.0
     T: 0.1
-    force_filter_s: 0.02
+    force_filter_s: 0.01
+    integral_limit_ns: 0.0
     contact_threshold_n: 0.5
   task:
     pause_s: 1.5

@@ -1,0 +1,186 @@
+"""The multi-force controller (eq. 20-25): designed dynamics per axis, decoupling, the knee.
+
+* In an inside corner (three linear point-contact springs of stiffness c, no friction) a
+  force step on each axis in turn follows the PT2 design of eq. 19 + PT1 (the linear model
+  of ns_drake.control.force_loop_model), while the other two axes hold their force.
+* Along a logged knee run the position- and force-driven joint velocities are orthogonal
+  (eq. 35) at every step to 1e-9 relative.
+* Disabling the ACL changes where the controller settles the knee.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.trajectories import PiecewisePolynomial
+
+from ns_drake import knee_experiment, runner
+from ns_drake.contact_experiment import TOOL_DOWN
+from ns_drake.control.base import ControlGains
+from ns_drake.control.force_loop_model import force_step_response, step_measures
+from ns_drake.control.null_space import NullSpaceController
+from ns_drake.kinematics import solve_ik
+from ns_drake.scenario import load_scenario
+from ns_drake.station import make_station
+from ns_drake.tasks import TaskTrajectories
+from ns_drake.wiring import add_force_reference, add_pose_reference, connect_controller
+
+F0, F1 = 10.0, 20.0
+STEPS_AT = (1.0, 2.5, 4.0)  # x, y, z steps, one after the other
+DURATION = 5.5
+RADIUS = 0.015  # the probe's ball tip
+
+
+def _corner_run(coupling: str):
+    scenario = load_scenario(
+        "corner_contact", overrides=["sensor.noise_std_n=0", "sensor.noise_std_nm=0"]
+    )
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_station(scenario))
+    X_WK = RigidTransform(np.asarray(scenario.environment.position_m))
+    controller = builder.AddSystem(
+        NullSpaceController(
+            plant=station.plant,
+            robot=station.rx90b,
+            tcp_frame=station.tcp_frame,
+            X_WK=X_WK,
+            position_axes=(0, 1, 2),
+            force_directions=((-1, 0, 0), (0, -1, 0), (0, 0, -1)),
+            gains=ControlGains.from_config(scenario.controller),
+            coupling=coupling,
+        )
+    )
+    connect_controller(builder, station, controller)
+    pose = add_pose_reference(
+        builder, PiecewisePolynomial(np.zeros((1, 1))), np.zeros((6, 1)), controller
+    )
+    # Zero-order hold: the value on [t_i, t_i+1) is column i (the last column only ends it).
+    values = np.full((3, 6), F0)
+    for axis in range(3):
+        values[axis, axis + 2 :] = F1
+    breaks = [0.0, 0.5, *STEPS_AT, DURATION]
+    force = add_force_reference(
+        builder, PiecewisePolynomial.ZeroOrderHold(breaks, values), controller
+    )
+    logs = runner.Logs()
+    logs.add(builder, "wrench", station.GetOutputPort("ft_sensor.wrench_world"), 0.002)
+    logs.add(builder, "diagnostics", controller.get_diagnostics_output_port(), 0.002)
+    del pose, force
+    diagram = builder.Build()
+    # The ball's centre at (r, r, r) + 2 mm from the corner: the TCP (its bottom point) at
+    # (r, r, 0) + 2 mm, tool pointing down.
+    X_WT = RigidTransform(TOOL_DOWN, X_WK.multiply([RADIUS + 0.002, RADIUS + 0.002, 0.002]))
+    q0 = solve_ik(
+        station.plant, station.rx90b, station.tcp_frame, X_WT, station.initial_positions()
+    )
+    out = runner.simulate(
+        diagram,
+        diagram.CreateDefaultContext(),
+        DURATION,
+        progress=False,
+        setup=lambda c: station.set_initial_state(c, q0),
+    )
+    assert out.status == "ok"
+    log = logs.arrays(diagram, out.context)
+    forces = -log["wrench"][:, :3]  # push along -x, -y, -z: f_i = -F_i
+    return scenario, log["wrench_t"], forces, log, controller
+
+
+@pytest.fixture(scope="module")
+def corner_full():
+    return _corner_run("full")
+
+
+def test_each_force_axis_steps_with_the_designed_dynamics(corner_full):
+    scenario, t, f, log, controller = corner_full
+    g = scenario.controller
+    L = controller.diagnostics_layout()
+    # TCP position in K (x_desired's position part is 0, so p = -e_pos).
+    p = -log["diagnostics"][:, L["task_error"]][:, 3:]
+    for axis, t_step in enumerate(STEPS_AT):
+        window = (t >= t_step) & (t < t_step + 1.5)
+        # The stiffness this axis really has: the tool spring in series with the servo's
+        # compliance, from the two steady states (design doc: compare against a model
+        # with the filter and the stiffness ratio).
+        before = (t > t_step - 0.3) & (t < t_step)
+        after = (t > t_step + 1.2) & (t < t_step + 1.5)
+        k = (f[after, axis].mean() - f[before, axis].mean()) / (
+            p[before, axis].mean() - p[after, axis].mean()
+        )
+        assert 0.8 * 1e4 < k < 1.02e4, k
+        model = force_step_response(
+            c=g.c, d=g.d, T=g.T, filter_s=g.force_filter_s, k=k, f0=F0, f1=F1, duration_s=1.5,
+            dissipation_s=scenario.environment.relaxation_time_s,
+        )
+        overshoot, settling = step_measures(t[window], f[window, axis], F0, F1)
+        # Same tolerances as the single-axis test (model: perfect servo, no plant delay).
+        assert abs(overshoot - model.overshoot) < 0.05, (axis, overshoot, model.overshoot, k)
+        assert abs(settling - model.settling_time_s) < 0.25 * model.settling_time_s, (
+            axis,
+            settling,
+            model.settling_time_s,
+        )
+        # With the axes solved together, a step on one barely moves the others (which
+        # hold F1 if they stepped before, F0 otherwise).
+        for other in (a for a in range(3) if a != axis):
+            held = F1 if other < axis else F0
+            assert np.abs(f[window, other] - held).max() < 1.0, (axis, other)
+
+
+def test_the_diagonal_law_of_eq_22_couples_the_axes():
+    # The paper's per-axis k_i: the step on one axis disturbs the others more than with
+    # the axes solved together (the off-diagonal terms of J_p N_x J_p^T).
+    _, t, f_diag, _, _ = _corner_run("diagonal")
+    window = (t >= STEPS_AT[0]) & (t < STEPS_AT[0] + 1.5)
+    disturbance = np.abs(f_diag[window][:, 1:] - F0).max()
+    _, t_full, f_full, _, _ = _corner_run("full")
+    window = (t_full >= STEPS_AT[0]) & (t_full < STEPS_AT[0] + 1.5)
+    disturbance_full = np.abs(f_full[window][:, 1:] - F0).max()
+    assert disturbance > 2.0 * disturbance_full, (disturbance, disturbance_full)
+
+
+def test_position_and_force_velocities_orthogonal_along_a_knee_run():
+    scenario = load_scenario("knee_flexion", overrides=["duration_s=3.0"])
+    _, log, kd = knee_experiment.run(scenario)
+    L = kd.controller.diagnostics_layout()
+    qx, qn = log["diagnostics"][:, L["qdot_x"]], log["diagnostics"][:, L["qdot_n"]]
+    norms = np.linalg.norm(qx, axis=1) * np.linalg.norm(qn, axis=1)
+    active = norms > 1e-14
+    assert active.sum() > 1000
+    rel = np.abs(np.einsum("ij,ij->i", qx, qn))[active] / norms[active]
+    assert rel.max() < 1e-9  # eq. 35
+
+
+def test_disabling_the_acl_changes_where_the_knee_settles():
+    # The femur pushed posterior on the tibia (an anterior drawer of the tibia: -15 N on
+    # the anterior axis), 10 N medial, 15 N compression, at 0 deg flexion. The ACL is what
+    # resists that drawer.
+    hold = PiecewisePolynomial(np.zeros((1, 1)))
+    force = PiecewisePolynomial.FirstOrderHold(
+        [0.0, 0.5, 1.5, 3.0],
+        np.array([[0.0, 0.0, -15.0, -15.0], [10, 10, 10, 10], [15, 15, 15, 15]], dtype=float),
+    )
+    task = TaskTrajectories("drawer", hold, force, 3.0, 0.5, 3.0)
+    settled = {}
+    for acl in (True, False):
+        scenario = load_scenario(
+            "knee_flexion",
+            overrides=["duration_s=3.0", f"ligaments.acl.enabled={str(acl).lower()}"],
+        )
+        kd = knee_experiment.build_knee_diagram(scenario, task=task)
+        out = runner.simulate(
+            kd.diagram,
+            kd.diagram.CreateDefaultContext(),
+            3.0,
+            progress=False,
+            setup=lambda c, kd=kd: kd.station.set_initial_state(c, kd.q0),
+        )
+        assert out.status == "ok"
+        log = kd.logs.arrays(kd.diagram, out.context)
+        _, translation = knee_experiment.femur_motion_in_task_frame(kd, log["state"][-25:, :6])
+        settled[acl] = translation.mean(axis=0)
+    # Without the ACL the same drawer force moves the femur further posterior (-x).
+    shift_mm = (settled[True][0] - settled[False][0]) * 1e3
+    assert shift_mm > 0.5, (settled[True], settled[False])
