@@ -1027,4 +1027,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         + (f", {result.figure}" if result.figure else "")
         + (f", {result.summary_path}" if result.summary_path else "")
     )
+    if result.figure is None:
+        why = f"no trial has a finite {args.measure}"
+        if not 1 <= len(study.keys) <= 2:
+            why = f"{len(study.keys)} swept keys (a line needs 1, a heat map 2)"
+        print(f"no figure: {why}")
     return 0
