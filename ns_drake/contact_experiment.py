@@ -18,7 +18,8 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from ns_drake import runner
-from ns_drake.control.null_space import NullSpaceController, NullSpaceGains
+from ns_drake.control import factory
+from ns_drake.control.base import TaskSpaceController
 from ns_drake.kinematics import solve_ik
 from ns_drake.metrics import contact_metrics
 from ns_drake.runner import Logs
@@ -66,19 +67,15 @@ def make_task(scenario: Scenario) -> TaskTrajectories:
 def make_controller(scenario: Scenario, station: Station, X_WK: RigidTransform):
     """The controller selected by ``controller.kind`` on the contact task's axes."""
     c = scenario.controller
-    if c.kind != "null_space":
-        raise NotImplementedError(f"controller.kind {c.kind!r} is not built yet")
-    return NullSpaceController(
+    return factory.make_controller(
+        c.kind,
         plant=station.plant,
         robot=station.rx90b,
         tcp_frame=station.tcp_frame,
         X_WK=X_WK,
         position_axes=CONTACT_POSITION_AXES,
         force_directions=CONTACT_FORCE_DIRECTIONS,
-        gains=NullSpaceGains.from_config(c),
-        priority=c.priority,
-        rate_hz=c.rate_hz,
-        coupling=c.force_coupling,
+        config=c,
         max_force_n=scenario.safety.max_force_n,
         stop_ramp_s=scenario.safety.stop_ramp_s,
     )
@@ -96,7 +93,7 @@ def start_configuration(station: Station, scenario: Scenario, X_WK, p_K: np.ndar
 class ContactDiagram:
     diagram: Diagram
     station: Station
-    controller: NullSpaceController
+    controller: TaskSpaceController
     task: TaskTrajectories
     X_WK: RigidTransform
     q0: np.ndarray

@@ -21,7 +21,8 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from ns_drake import runner
-from ns_drake.control.null_space import NullSpaceController, NullSpaceGains
+from ns_drake.control import factory
+from ns_drake.control.base import TaskSpaceController
 from ns_drake.kinematics import solve_ik
 from ns_drake.knee_geometry import FLEXION_AXIS_IN_KNEE_FRAME
 from ns_drake.metrics import knee_metrics
@@ -71,19 +72,15 @@ def make_task(scenario: Scenario) -> TaskTrajectories:
 
 def make_controller(scenario: Scenario, station: Station, X_WK: RigidTransform):
     c = scenario.controller
-    if c.kind != "null_space":
-        raise NotImplementedError(f"controller.kind {c.kind!r} is not built yet")
-    return NullSpaceController(
+    return factory.make_controller(
+        c.kind,
         plant=station.plant,
         robot=station.rx90b,
         tcp_frame=station.tcp_frame,
         X_WK=X_WK,
         position_axes=KNEE_POSITION_AXES,
         force_directions=KNEE_FORCE_DIRECTIONS,
-        gains=NullSpaceGains.from_config(c),
-        priority=c.priority,
-        rate_hz=c.rate_hz,
-        coupling=c.force_coupling,
+        config=c,
         max_force_n=scenario.safety.max_force_n,
         stop_ramp_s=scenario.safety.stop_ramp_s,
     )
@@ -93,7 +90,7 @@ def make_controller(scenario: Scenario, station: Station, X_WK: RigidTransform):
 class KneeDiagram:
     diagram: Diagram
     station: Station
-    controller: NullSpaceController
+    controller: TaskSpaceController
     task: TaskTrajectories
     X_WK: RigidTransform
     q0: np.ndarray

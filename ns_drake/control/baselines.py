@@ -181,6 +181,7 @@ def fisher_mujtaba_step(
     v_max,
     q_lo,
     q_hi,
+    full_coupling,
     out_cmd,
     out_force,
     out_diag,
@@ -203,7 +204,14 @@ def fisher_mujtaba_step(
     # and to the other force axes is left alone, which is the scheme's coupling (eq. 32).
     k = np.maximum(np.sum(JpD * JpD, axis=0), P[P_KMIN])
     xdot_pt = JpD.T @ qdot_x  # the position loop's motion along each d_i, compensated
-    xdot_f = weight * (v_des - xdot_pt) / k
+    demand = weight * (v_des - xdot_pt)
+    if full_coupling and m > 1:
+        # The option the null-space law has: solve the axes together through
+        # G0 = D J_p J_p^T D^T (diagonal: the k_i), so that one axis's velocity does not
+        # push along another. The coupling into the position rows (eq. 31) stays.
+        xdot_f = np.linalg.solve(JpD.T @ JpD + P[P_KMIN] * np.eye(m), demand)
+    else:
+        xdot_f = demand / k
     qdot_n = JpD @ xdot_f
 
     q_cmd, qdot, qdot_n_f, scale = finish(
@@ -502,9 +510,54 @@ class FisherMujtabaController(_BaselineController):
     term does to the position rows, S_x J (S_f J)^T xdot_f (eq. 31), is not removed: the
     dot product of eq. 32 is non-zero, and the position loop's feedback has to reject
     the disturbance after the fact.
+
+    With several force axes the per-axis k_i leave the cross terms d_j^T J_p J_p^T d_i
+    (i != j) of the transpose uncompensated; on the knee task that drives the forces
+    apart until the safety monitor stops the run (measured: 100 N at 5.2-7.1 s for all
+    six gain sets of scripts/compare_controllers.py). ``coupling="full"`` solves the
+    axes together (the same option as ``NullSpaceController``'s), which isolates the
+    coupling of eq. 31-32 into the position rows.
     """
 
     __doc__ += _PORTS_DOC
+
+    def __init__(
+        self,
+        *,
+        plant: MultibodyPlant,
+        robot: ModelInstanceIndex,
+        tcp_frame: Frame,
+        X_WK: RigidTransform,
+        position_axes: Sequence[int],
+        force_directions: Sequence[Sequence[float]],
+        gains: ControlGains,
+        rate_hz: float = 4000.0,
+        coupling: str = "diagonal",
+        max_force_n: float = np.inf,
+        stop_ramp_s: float = 0.05,
+    ) -> None:
+        """
+        Args:
+            plant, robot, tcp_frame, X_WK, position_axes, force_directions, gains,
+            rate_hz, max_force_n, stop_ramp_s: as ``NullSpaceController``.
+            coupling: "diagonal" (each axis on its own k_i, as eq. 30 is usually
+                scaled) or "full" (the force axes solved together).
+        """
+        if coupling not in ("diagonal", "full"):
+            raise ValueError(f"coupling must be 'diagonal' or 'full', got {coupling!r}")
+        super().__init__(
+            plant=plant,
+            robot=robot,
+            tcp_frame=tcp_frame,
+            X_WK=X_WK,
+            position_axes=position_axes,
+            force_directions=force_directions,
+            gains=gains,
+            rate_hz=rate_hz,
+            max_force_n=max_force_n,
+            stop_ramp_s=stop_ramp_s,
+        )
+        self._coupling = coupling
 
     def _step(self, *args):
         fisher_mujtaba_step(
@@ -512,6 +565,7 @@ class FisherMujtabaController(_BaselineController):
             self._v_max,
             self._q_lo,
             self._q_hi,
+            self._coupling == "full",
             self._out_cmd,
             self._out_force,
             self._out_diag,
@@ -786,7 +840,10 @@ def task_jacobians(
         J_W = plant.CalcJacobianSpatialVelocity(
             context, JacobianWrtVariable.kV, tcp_frame, np.zeros(3), world, world
         )[:, cols]
-        out[i] = jacobian_in_task_frame(np.ascontiguousarray(J_W), R_KW)
+        # Plain numpy (not the compiled jacobian_in_task_frame): analysis code stays
+        # independent of the controllers' compiled cache.
+        out[i, :3] = R_KW @ J_W[:3]
+        out[i, 3:] = R_KW @ J_W[3:]
     return out
 
 

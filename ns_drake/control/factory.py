@@ -23,8 +23,9 @@ Which ``ControllerConfig`` keys each kind reads:
 * ``null_space``: also ``priority`` (position | force) and ``force_coupling``;
 * ``tactile_motion``: also ``force_coupling`` (its law is the null-space law with a zero
   force target, always with position priority);
-* ``raibert_craig``, ``fisher_mujtaba``: nothing else (no priority: neither uses a null
-  space);
+* ``fisher_mujtaba``: also ``force_coupling`` (its force axes per k_i or solved
+  together; no priority: it uses no null space);
+* ``raibert_craig``: nothing else (J^-1 maps every row exactly);
 * ``admittance``: virtual mass, damping and stiffness per force axis derived from
   (c, d, T) by ``ns_drake.control.baselines.admittance_defaults`` (K = 0,
   D = c T / (2 d), M = D^2 / (4 c)), or given explicitly through ``admittance=``.
@@ -106,7 +107,7 @@ def make_controller(
     if kind == "raibert_craig":
         return RaibertCraigController(**common)
     if kind == "fisher_mujtaba":
-        return FisherMujtabaController(**common)
+        return FisherMujtabaController(**common, coupling=config.force_coupling)
     if kind == "tactile_motion":
         return TactileMotionController(**common, coupling=config.force_coupling)
     return AdmittanceController(**common, admittance=admittance)
