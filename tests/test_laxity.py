@@ -1,0 +1,248 @@
+"""Tests of the knee laxity protocol (ns_drake.laxity, diagrams/knee_laxity.py, issue #10).
+
+Why: a laxity test is only meaningful with the right signs (an anterior drawer moves the
+TIBIA anterior, i.e. the robot pushes the femur posterior) and with the constraint axes
+really held near zero; and the model must show the textbook result that cutting the ACL
+makes the anterior drawer much larger. The protocol and the displacement limiter are
+checked without the robot; one short simulation per knee (0 deg, a 60 N drawer in 1 s)
+checks the biomechanics. Measured (2-core machine): intact 3.0 mm, ACL-deficient 12.5 mm
+at 60 N; constraint RMS 2.0 / 1.0 N (max 4.8 / 2.4 N); ~8 s of CPU per knee.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
+
+from ns_drake.laxity import (
+    AXES,
+    LaxityLoadLimiter,
+    LaxityProtocol,
+    axis_labels,
+    laxity_force_directions,
+    make_laxity_task,
+    protocol_from_dict,
+    protocol_from_scenario,
+    run_laxity,
+)
+from ns_drake.scenario import load_scenario
+
+REPO = Path(__file__).resolve().parents[1]
+ENTRY_KEYS = {
+    "flexion_deg",
+    "axis",
+    "load_n",
+    "load_measured_n",
+    "translation_mm",
+    "limited",
+    "constraint_force_rms_n",
+    "constraint_force_rms_by_axis_n",
+    "constraint_force_max_n",
+    "load_error_rms_n",
+    "stiffness_at_load_n_per_mm",
+    "flexion_measured_deg",
+    "neutral_position_mm",
+    "ligament_tension_at_load_n",
+    "residual_translation_mm",
+    "curve",
+    "complete",
+}
+# The short protocol of the simulation tests: 0 deg, 60 N, fast ramps (3.4 s simulated).
+# 60 N keeps the ACL-deficient drawer (~11 mm) below the 15 mm displacement limit, so
+# both knees are compared at the same load.
+SHORT = dict(
+    angles_deg=(0.0,),
+    load_n=60.0,
+    ramp_s=1.0,
+    hold_s=0.2,
+    settle_s=0.5,
+    lead_in_s=0.5,
+)
+
+
+# ---------------------------------------------------------------------- the protocol
+
+
+def test_an_anterior_drawer_pushes_the_femur_posterior():
+    """The test slot's push direction is -u: the femur is pushed opposite to the tibia's
+    motion relative to it; the other slots keep the knee experiment's directions."""
+    D = laxity_force_directions("anterior")
+    np.testing.assert_array_equal(D, [[-1, 0, 0], [0, 1, 0], [0, 0, -1]])
+    for name, axis in AXES.items():
+        D = laxity_force_directions(name)
+        np.testing.assert_allclose(np.linalg.norm(D, axis=1), 1.0)
+        np.testing.assert_array_equal(D[axis.index], -np.asarray(axis.tibia_direction))
+        assert axis_labels(name)[axis.index] == name
+    # Compression: the femur pushes down (-z) on the tibia, the tibia moves up (+z).
+    assert AXES["compression"].tibia_direction == (0.0, 0.0, 1.0)
+
+
+def test_the_task_visits_each_angle_and_ramps_only_the_test_axis():
+    protocol = LaxityProtocol(axis="medial", angles_deg=(0.0, 30.0), load_n=80.0)
+    task, windows = make_laxity_task(protocol)
+    assert [w.flexion_deg for w in windows] == [0.0, 30.0]
+    for w in windows:
+        assert w.t_ramp_start < w.t_peak_start < w.t_peak_end < w.t_ramp_end
+        assert w.t_peak_start - w.t_ramp_start == pytest.approx(protocol.ramp_s)
+        theta = task.position.value(0.5 * (w.t_ramp_start + w.t_ramp_end))[0, 0]
+        assert math.degrees(theta) == pytest.approx(w.flexion_deg, abs=1e-12)
+        np.testing.assert_allclose(task.force.value(w.t_ramp_start).ravel(), [0, 0, 20])
+        np.testing.assert_allclose(task.force.value(w.t_peak_start).ravel(), [0, 80, 20])
+        np.testing.assert_allclose(task.force.value(w.t_ramp_end).ravel(), [0, 0, 20])
+    # Every target is non-negative and within [base, peak]; rates are continuous (C1).
+    t = np.linspace(0.0, task.duration_s, 4001)
+    f = task.force.vector_values(t)
+    assert f.min() >= -1e-9 and f[1].max() <= 80.0 + 1e-9
+    fdot = task.force_rate().vector_values(t)
+    assert np.max(np.abs(np.diff(fdot, axis=1))) < 1.0  # N/s per 0.006 s step
+    # The flexion move peaks at the protocol's rate.
+    rate = np.degrees(np.abs(task.velocity().vector_values(t)[0]))
+    assert rate.max() == pytest.approx(protocol.flexion_rate_deg_s, rel=1e-3)
+
+
+def test_compression_ramps_on_top_of_the_preload():
+    task, (w,) = make_laxity_task(LaxityProtocol(axis="compression", angles_deg=(0.0,)))
+    np.testing.assert_allclose(task.force.value(w.t_peak_start).ravel(), [0, 0, 120])
+
+
+def test_bad_protocols_are_refused():
+    with pytest.raises(ValueError, match="axis"):
+        LaxityProtocol(axis="upward")
+    with pytest.raises(ValueError, match="angles_deg"):
+        LaxityProtocol(angles_deg=(0.0, 90.0))
+    with pytest.raises(ValueError, match="load_n"):
+        LaxityProtocol(load_n=0.0)
+
+
+def test_the_scenarios_differ_only_in_the_acl():
+    intact = load_scenario("knee_laxity")
+    deficient = load_scenario("knee_laxity_acl_deficient")
+    assert intact.ligaments.acl.enabled and not deficient.ligaments.acl.enabled
+    for name in ("pcl", "mcl", "lcl"):
+        assert getattr(intact.ligaments, name) == getattr(deficient.ligaments, name)
+    assert intact.controller == deficient.controller
+    # Lenhart 2015 stiffness per unit strain (design doc).
+    k = {n: getattr(intact.ligaments, n).stiffness_n for n in ("acl", "pcl", "mcl", "lcl")}
+    assert k == {"acl": 9840.0, "pcl": 6000.0, "mcl": 8000.0, "lcl": 2400.0}
+    protocol = protocol_from_scenario(intact, "anterior")
+    assert (protocol.load_n, protocol.preload_n) == (100.0, 20.0)
+    # The displacement limits keep the condyles on this plateau (see laxity.AXES).
+    assert protocol.excursion_limit == 18.0
+    assert protocol_from_scenario(intact, "medial").excursion_limit == 12.0
+    assert protocol_from_dict(dict(protocol.__dict__)) == protocol
+
+
+def _limiter_output(translation_m: float, limit_mm: float) -> tuple[np.ndarray, float]:
+    """The limiter's output at the end of a ramp, with the femur at a fixed offset."""
+    protocol = LaxityProtocol(
+        axis="anterior", angles_deg=(0.0,), ramp_s=1.0, translation_limit_mm=limit_mm
+    )
+    task, (w,) = make_laxity_task(protocol)
+    layout = {"task_error": slice(0, 6), "size": 6}
+    builder = DiagramBuilder()
+    source = builder.AddSystem(TrajectorySource(task.force, 1, True))
+    # task_error[3:] is minus the femur in K: the femur 'translation_m' posterior gives
+    # the tibia 'translation_m' anterior relative to it.
+    diagnostics = builder.AddSystem(ConstantVectorSource([0, 0, 0, translation_m, 0, 0]))
+    limiter = builder.AddSystem(
+        LaxityLoadLimiter(protocol=protocol, windows=[w], diagnostics_layout=layout)
+    )
+    builder.Connect(source.get_output_port(), limiter.get_reference_input_port())
+    builder.Connect(diagnostics.get_output_port(), limiter.get_diagnostics_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    # The reference translation is sampled at the ramp's start; a constant offset is no
+    # motion, so the excursion limit (18 mm from the nominal pose) is what can trip.
+    simulator.AdvanceTo(w.t_peak_start)
+    context = limiter.GetMyContextFromRoot(simulator.get_context())
+    return limiter.get_output_port().Eval(context), w.t_peak_start
+
+
+def test_the_limiter_passes_the_reference_inside_the_limits():
+    y, _ = _limiter_output(0.005, 15.0)
+    np.testing.assert_allclose(y[:3], [100.0, 0.0, 20.0])
+
+
+def test_the_limiter_takes_the_load_back_beyond_the_excursion_limit():
+    y, _ = _limiter_output(0.020, 15.0)  # 20 mm anterior > 18 mm from the nominal pose
+    assert y[0] < 1.0  # tripped at the ramp's start: the load went back to (near) zero
+    np.testing.assert_allclose(y[1:3], [0.0, 20.0])
+
+
+# ---------------------------------------------------------------------- simulation
+
+
+@pytest.fixture(scope="module")
+def drawer() -> dict[str, dict]:
+    """The short anterior drawer on both knees: knee -> metrics."""
+    out = {}
+    for knee, name in (("intact", "knee_laxity"), ("acl_deficient", "knee_laxity_acl_deficient")):
+        scenario = load_scenario(name)
+        metrics, log, _ = run_laxity(
+            scenario, protocol_from_scenario(scenario, "anterior", **SHORT)
+        )
+        out[knee] = metrics
+    return out
+
+
+def test_metrics_have_one_complete_entry_per_angle(drawer):
+    for metrics in drawer.values():
+        assert metrics["status"] == "ok"
+        (entry,) = metrics["laxity"]
+        assert ENTRY_KEYS <= set(entry)
+        assert entry["axis"] == "anterior" and entry["flexion_deg"] == 0.0
+        assert entry["complete"] and not entry["limited"]
+        assert set(entry["constraint_force_rms_by_axis_n"]) == {"medial", "compression"}
+        assert len(entry["curve"]["load_n"]) == len(entry["curve"]["translation_mm"]) == 11
+
+
+def test_the_load_is_applied_and_flexion_held(drawer):
+    for metrics in drawer.values():
+        (entry,) = metrics["laxity"]
+        assert entry["load_measured_n"] == pytest.approx(60.0, abs=2.0)
+        assert abs(entry["flexion_measured_deg"]) < 0.1
+
+
+def test_acl_deficiency_makes_the_anterior_drawer_much_larger(drawer):
+    """The textbook result: without the ACL the same anterior load moves the tibia
+    several times further (measured 3.0 mm intact, 12.5 mm ACL-deficient at 60 N)."""
+    intact = drawer["intact"]["laxity"][0]
+    deficient = drawer["acl_deficient"]["laxity"][0]
+    assert 0.5 < intact["translation_mm"] < 5.0
+    assert deficient["translation_mm"] > intact["translation_mm"] + 5.0
+    assert deficient["translation_mm"] > 3.0 * intact["translation_mm"]
+    # The ACL carries the intact knee's drawer; without it the MCL takes over.
+    assert intact["ligament_tension_at_load_n"]["acl"] > 40.0
+    assert deficient["ligament_tension_at_load_n"]["acl"] == 0.0
+    assert (
+        deficient["ligament_tension_at_load_n"]["mcl"] > intact["ligament_tension_at_load_n"]["mcl"]
+    )
+
+
+def test_the_constraint_forces_stay_within_a_few_newtons(drawer):
+    """Knee rigs report 2-8.5 N RMS on the constrained axes; this one should do better."""
+    for metrics in drawer.values():
+        (entry,) = metrics["laxity"]
+        assert entry["constraint_force_rms_n"] < 3.0
+        assert entry["constraint_force_max_n"] < 8.0
+        assert entry["load_error_rms_n"] < 5.0
+
+
+def test_a_bad_angle_exits_before_simulating(tmp_path):
+    result = subprocess.run(
+        [sys.executable, str(REPO / "diagrams" / "knee_laxity.py"), "--angles", "90"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
+    assert result.returncode == 2
+    assert "angles_deg" in result.stderr and not (tmp_path / "results").exists()
