@@ -17,7 +17,6 @@ from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
-from ns_drake import runner
 from ns_drake.control import factory
 from ns_drake.control.base import TaskSpaceController
 from ns_drake.kinematics import solve_ik
@@ -35,6 +34,7 @@ from ns_drake.wiring import (
     add_sliders,
     add_standard_logs,
     connect_controller,
+    simulate_experiment,
 )
 
 # Contact task rows of [w; v] in K: attitude held (w_x, w_y, w_z) and the two in-plane
@@ -205,21 +205,9 @@ def run(
     Never raises for a fault inside the run: the metrics' ``status`` says how it ended.
     """
     cd = build_contact_diagram(scenario, meshcat, sliders=sliders)
-    duration = scenario.duration_s or cd.task.duration_s
-    outcome = runner.simulate(
-        cd.diagram,
-        cd.diagram.CreateDefaultContext(),
-        duration,
-        seed=scenario.seed,
-        progress=progress,
-        meshcat=meshcat,
-        record=record,
-        setup=lambda context: cd.station.set_initial_state(context, cd.q0),
-        stop_check=lambda context: cd.monitor.run_finished(
-            cd.monitor.GetMyContextFromRoot(context)
-        ),
+    outcome, log = simulate_experiment(
+        cd, scenario, meshcat=meshcat, record=record, progress=progress
     )
-    log = cd.logs.arrays(cd.diagram, outcome.context)
     metrics = evaluate(cd, log)
     metrics.update(
         speed_mm_s=scenario.task.speed_mm_s,

@@ -20,7 +20,6 @@ from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
-from ns_drake import runner
 from ns_drake.control import factory
 from ns_drake.control.base import TaskSpaceController
 from ns_drake.kinematics import solve_ik
@@ -40,6 +39,7 @@ from ns_drake.wiring import (
     add_sliders,
     add_standard_logs,
     connect_controller,
+    simulate_experiment,
 )
 
 # The three rotations are the position task: flexion follows the trajectory, the other two
@@ -208,21 +208,9 @@ def run(
     Never raises for a fault inside the run: the metrics' ``status`` says how it ended.
     """
     kd = build_knee_diagram(scenario, meshcat, sliders=sliders)
-    duration = scenario.duration_s or kd.task.duration_s
-    outcome = runner.simulate(
-        kd.diagram,
-        kd.diagram.CreateDefaultContext(),
-        duration,
-        seed=scenario.seed,
-        progress=progress,
-        meshcat=meshcat,
-        record=record,
-        setup=lambda context: kd.station.set_initial_state(context, kd.q0),
-        stop_check=lambda context: kd.monitor.run_finished(
-            kd.monitor.GetMyContextFromRoot(context)
-        ),
+    outcome, log = simulate_experiment(
+        kd, scenario, meshcat=meshcat, record=record, progress=progress
     )
-    log = kd.logs.arrays(kd.diagram, outcome.context)
     metrics = evaluate(kd, log)
     metrics.update(
         priority=scenario.controller.priority,

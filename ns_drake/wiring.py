@@ -13,6 +13,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 from pydrake.systems.primitives import Demultiplexer, MatrixGain, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from ns_drake import runner
 from ns_drake.runner import Logs
 from ns_drake.safety import SafetyMonitor
 from ns_drake.scenario import SafetyConfig
@@ -147,3 +148,26 @@ def add_standard_logs(
     logs.add(builder, "pose_desired", pose.get_output_port(), period)
     logs.add(builder, "force_desired", force.get_output_port(), period)
     return logs
+
+
+def simulate_experiment(handles, scenario, *, meshcat=None, record=None, progress=False):
+    """Simulates an experiment's diagram handles (diagram, station, q0, monitor, logs, task)
+    for the scenario's duration (0 = the task's); returns (outcome, log).
+
+    The arm starts at rest at ``handles.q0``; the safety monitor's stop ends the run once
+    the arm is at rest. Never raises for a fault inside the run (see runner.simulate).
+    """
+    duration = scenario.duration_s or handles.task.duration_s
+    monitor = handles.monitor
+    outcome = runner.simulate(
+        handles.diagram,
+        handles.diagram.CreateDefaultContext(),
+        duration,
+        seed=scenario.seed,
+        progress=progress,
+        meshcat=meshcat,
+        record=record,
+        setup=lambda context: handles.station.set_initial_state(context, handles.q0),
+        stop_check=lambda context: monitor.run_finished(monitor.GetMyContextFromRoot(context)),
+    )
+    return outcome, handles.logs.arrays(handles.diagram, outcome.context)
