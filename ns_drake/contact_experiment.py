@@ -17,7 +17,6 @@ from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
-from ns_drake.control import factory
 from ns_drake.control.base import TaskSpaceController
 from ns_drake.kinematics import solve_ik
 from ns_drake.metrics import contact_metrics
@@ -34,6 +33,8 @@ from ns_drake.wiring import (
     add_sliders,
     add_standard_logs,
     connect_controller,
+    make_station_controller,
+    nominal_task_frame,
     simulate_experiment,
 )
 
@@ -48,8 +49,8 @@ TOOL_DOWN = RollPitchYaw(np.pi, 0.0, 0.0).ToRotationMatrix()
 
 
 def task_frame(scenario: Scenario) -> RigidTransform:
-    """K: the surface's *nominal* frame (the controller does not know surface_offset_m)."""
-    return RigidTransform(np.asarray(scenario.environment.position_m, dtype=float))
+    """K: the surface's nominal frame (the controller does not know surface_offset_m)."""
+    return nominal_task_frame(scenario)
 
 
 def make_task(scenario: Scenario) -> TaskTrajectories:
@@ -65,19 +66,9 @@ def make_task(scenario: Scenario) -> TaskTrajectories:
 
 
 def make_controller(scenario: Scenario, station: Station, X_WK: RigidTransform):
-    """The controller selected by ``controller.kind`` on the contact task's axes."""
-    c = scenario.controller
-    return factory.make_controller(
-        c.kind,
-        plant=station.plant,
-        robot=station.rx90b,
-        tcp_frame=station.tcp_frame,
-        X_WK=X_WK,
-        position_axes=CONTACT_POSITION_AXES,
-        force_directions=CONTACT_FORCE_DIRECTIONS,
-        config=c,
-        max_force_n=scenario.safety.max_force_n,
-        stop_ramp_s=scenario.safety.stop_ramp_s,
+    """The controller selected by ``controller.kind`` on this task's axes."""
+    return make_station_controller(
+        scenario, station, X_WK, CONTACT_POSITION_AXES, CONTACT_FORCE_DIRECTIONS
     )
 
 

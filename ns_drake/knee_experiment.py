@@ -20,7 +20,6 @@ from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
-from ns_drake.control import factory
 from ns_drake.control.base import TaskSpaceController
 from ns_drake.kinematics import solve_ik
 from ns_drake.knee_geometry import FLEXION_AXIS_IN_KNEE_FRAME
@@ -39,6 +38,8 @@ from ns_drake.wiring import (
     add_sliders,
     add_standard_logs,
     connect_controller,
+    make_station_controller,
+    nominal_task_frame,
     simulate_experiment,
 )
 
@@ -53,8 +54,8 @@ FORCE_AXIS_NAMES = ("anterior", "medial", "compression")
 
 
 def task_frame(scenario: Scenario) -> RigidTransform:
-    """K: the tibia's nominal knee frame in world (surface_offset_m is unknown to it)."""
-    return RigidTransform(np.asarray(scenario.environment.position_m, dtype=float))
+    """K: the tibia's nominal frame (the controller does not know surface_offset_m)."""
+    return nominal_task_frame(scenario)
 
 
 def make_task(scenario: Scenario) -> TaskTrajectories:
@@ -71,18 +72,9 @@ def make_task(scenario: Scenario) -> TaskTrajectories:
 
 
 def make_controller(scenario: Scenario, station: Station, X_WK: RigidTransform):
-    c = scenario.controller
-    return factory.make_controller(
-        c.kind,
-        plant=station.plant,
-        robot=station.rx90b,
-        tcp_frame=station.tcp_frame,
-        X_WK=X_WK,
-        position_axes=KNEE_POSITION_AXES,
-        force_directions=KNEE_FORCE_DIRECTIONS,
-        config=c,
-        max_force_n=scenario.safety.max_force_n,
-        stop_ramp_s=scenario.safety.stop_ramp_s,
+    """The controller selected by ``controller.kind`` on this task's axes."""
+    return make_station_controller(
+        scenario, station, X_WK, KNEE_POSITION_AXES, KNEE_FORCE_DIRECTIONS
     )
 
 

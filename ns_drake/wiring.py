@@ -9,6 +9,7 @@ of helpers serves the contact and the knee experiments and any user diagram.
 from __future__ import annotations
 
 import numpy as np
+from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 from pydrake.systems.primitives import Demultiplexer, MatrixGain, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
@@ -21,6 +22,32 @@ from ns_drake.station import Station
 from ns_drake.visualization import ForceScale, SliderClock, WarpedTrajectorySource
 
 LOG_PERIOD_S = 0.002
+
+
+def nominal_task_frame(scenario) -> RigidTransform:
+    """K: the environment's *nominal* frame (the controller never sees surface_offset_m)."""
+    return RigidTransform(np.asarray(scenario.environment.position_m, dtype=float))
+
+
+def make_station_controller(
+    scenario, station: Station, X_WK: RigidTransform, position_axes, force_directions
+) -> LeafSystem:
+    """The controller selected by ``controller.kind`` for the station's robot and tool,
+    with the scenario's gains and safety saturation."""
+    from ns_drake.control import factory  # (imports every law; only builders need it)
+
+    return factory.make_controller(
+        scenario.controller.kind,
+        plant=station.plant,
+        robot=station.rx90b,
+        tcp_frame=station.tcp_frame,
+        X_WK=X_WK,
+        position_axes=position_axes,
+        force_directions=force_directions,
+        config=scenario.controller,
+        max_force_n=scenario.safety.max_force_n,
+        stop_ramp_s=scenario.safety.stop_ramp_s,
+    )
 
 
 def connect_controller(builder: DiagramBuilder, station: Station, controller: LeafSystem) -> None:

@@ -96,6 +96,7 @@ def controller_costs(n: int) -> dict:
         context.get_mutable_discrete_state(2).SetFromVector(np.eye(3).ravel())
         port = ctrl.get_robot_state_input_port()
         jitter = 1e-6 * np.sin(np.arange(n))
+
         def perturb(i, port=port, context=context, x0=x0, jitter=jitter):
             port.FixValue(context, x0 + jitter[i])
 

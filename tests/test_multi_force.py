@@ -111,7 +111,14 @@ def test_each_force_axis_steps_with_the_designed_dynamics(corner_full):
         )
         assert 0.8 * 1e4 < k < 1.02e4, k
         model = force_step_response(
-            c=g.c, d=g.d, T=g.T, filter_s=g.force_filter_s, k=k, f0=F0, f1=F1, duration_s=1.5,
+            c=g.c,
+            d=g.d,
+            T=g.T,
+            filter_s=g.force_filter_s,
+            k=k,
+            f0=F0,
+            f1=F1,
+            duration_s=1.5,
             dissipation_s=scenario.environment.relaxation_time_s,
         )
         overshoot, settling = step_measures(t[window], f[window, axis], F0, F1)
