@@ -121,31 +121,6 @@ MAX_SERIES = 20000
 # -------------------------------------------------------------------- running one case
 
 
-def _install_factory() -> None:
-    """Builds every kind through ns_drake.control.factory in both experiments.
-
-    Equivalent to the experiments' own make_controller once it calls the factory; kept
-    so that the comparison runs whatever their state. Idempotent, and done in each worker.
-    """
-    for exp in EXPERIMENTS.values():
-
-        def make(scenario, station, X_WK, exp=exp):
-            return factory.make_controller(
-                scenario.controller.kind,
-                plant=station.plant,
-                robot=station.rx90b,
-                tcp_frame=station.tcp_frame,
-                X_WK=X_WK,
-                position_axes=exp.position_axes,
-                force_directions=exp.force_directions,
-                config=scenario.controller,
-                max_force_n=scenario.safety.max_force_n,
-                stop_ramp_s=scenario.safety.stop_ramp_s,
-            )
-
-        exp.module.make_controller = make
-
-
 def candidate_overrides(experiment: str, factors: dict[str, float]) -> list[str]:
     """``--set`` style overrides scaling the experiment's paper gains by ``factors``."""
     base = load_scenario(EXPERIMENTS[experiment].scenario).controller
@@ -189,7 +164,6 @@ def _decimate(n: int) -> np.ndarray:
 
 def run_case(experiment: str, kind: str, overrides: list[str], duration: float | None) -> dict:
     """One simulation; returns its metrics and (decimated) error and coupling series."""
-    _install_factory()
     exp = EXPERIMENTS[experiment]
     extra = [f"controller.kind={kind}", *overrides]
     if duration:
@@ -258,11 +232,17 @@ def run_force_step(kind: str, duration: float) -> dict:
 
     from ns_drake.tasks import TaskTrajectories
 
-    _install_factory()
     step_at = 0.4 * duration
     scenario = load_scenario(
         "flat_contact",
-        overrides=["sensor.noise_std_n=0", "sensor.noise_std_nm=0", f"controller.kind={kind}"],
+        # Noise off makes identical readings legitimate (a tool in free space reads
+        # exactly 0), so the monitor's dropout check is switched off here.
+        overrides=[
+            "sensor.noise_std_n=0",
+            "sensor.noise_std_nm=0",
+            "safety.stuck_samples=1000000",
+            f"controller.kind={kind}",
+        ],
     )
     hold = PiecewisePolynomial(np.zeros((2, 1)))
     force = PiecewisePolynomial.ZeroOrderHold(
@@ -659,7 +639,8 @@ def main(argv: list[str] | None = None) -> int:
             + " per candidate, score = force mean / paper's + position mean / paper's"
         )
         + f"; force step: {step_s:g} s. Seed 0, the scenarios' sensor noise (0.15 N).",
-        f"Wall time of the comparison: {time.perf_counter() - start:.0f} s.",
+        f"Wall time of this invocation: {time.perf_counter() - start:.0f} s (runs finished "
+        "by an earlier one come from OUT/.cache; each run's own wall time is in the table).",
     ]
     write_table(args.out, results, steps, notes)
     plot(args.out, results, steps)

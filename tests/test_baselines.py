@@ -41,35 +41,25 @@ from ns_drake.control.baselines import (
 from ns_drake.control.null_space import NullSpaceController
 from ns_drake.scenario import load_scenario
 from ns_drake.tasks import TaskTrajectories, quintic_path
+from ns_drake.wiring import make_station_controller
 
 ROOT = Path(__file__).resolve().parents[1]
 STEP_AT, DURATION, F0, F1 = 1.0, 2.5, 10.0, 20.0
-QUIET = ["sensor.noise_std_n=0", "sensor.noise_std_nm=0"]
+# Noise off; then a tool in free space reads exactly 0 N, which the safety monitor's
+# dropout check (identical samples) would take for a dead sensor.
+QUIET = ["sensor.noise_std_n=0", "sensor.noise_std_nm=0", "safety.stuck_samples=1000000"]
 
 
 def _factory_controller(scenario, station, X_WK):
-    """What contact_experiment.make_controller does once it calls the factory."""
-    return factory.make_controller(
-        scenario.controller.kind,
-        plant=station.plant,
-        robot=station.rx90b,
-        tcp_frame=station.tcp_frame,
-        X_WK=X_WK,
-        position_axes=CONTACT_POSITION_AXES,
-        force_directions=CONTACT_FORCE_DIRECTIONS,
-        config=scenario.controller,
-        max_force_n=scenario.safety.max_force_n,
-        stop_ramp_s=scenario.safety.stop_ramp_s,
+    """What build_contact_diagram builds: the factory on the contact task's rows."""
+    return make_station_controller(
+        scenario, station, X_WK, CONTACT_POSITION_AXES, CONTACT_FORCE_DIRECTIONS
     )
 
 
 def _run(kind: str, task: TaskTrajectories, extra=()):
     scenario = load_scenario("flat_contact", overrides=[*QUIET, f"controller.kind={kind}", *extra])
-    # The experiment's make_controller may not know every kind yet: build through the
-    # factory, which is what it will call.
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(contact_experiment, "make_controller", _factory_controller)
-        cd = build_contact_diagram(scenario, task=task)
+    cd = build_contact_diagram(scenario, task=task)  # controller.kind picks the law
     out = runner.simulate(
         cd.diagram,
         cd.diagram.CreateDefaultContext(),
