@@ -30,16 +30,16 @@ from pydrake.systems.primitives import (
     Sine,
 )
 
-from ns_drake import runner
-from ns_drake.contact_experiment import (
+from ns_drake.control.base import ControlGains
+from ns_drake.control.null_space import NullSpaceController
+from ns_drake.experiments.contact import (
     CONTACT_FORCE_DIRECTIONS,
     CONTACT_POSITION_AXES,
     start_configuration,
 )
-from ns_drake.control.base import ControlGains
-from ns_drake.control.null_space import NullSpaceController
-from ns_drake.station import make_station
-from ns_drake.wiring import add_safety_monitor, connect_controller
+from ns_drake.experiments.wiring import add_safety_monitor, connect_controller
+from ns_drake.sim import runner
+from ns_drake.station.station import make_station
 
 RADIUS_M, PERIOD_S = 0.02, 6.0
 

@@ -18,8 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ns_drake import contact_experiment, runner
-from ns_drake.metrics import PAPER_TABLE1, PAPER_TABLE1_10MM_S, format_comparison
+from ns_drake.experiments import contact as contact_experiment
+from ns_drake.experiments.metrics import PAPER_TABLE1, PAPER_TABLE1_10MM_S, format_comparison
+from ns_drake.sim import runner
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -20,9 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ns_drake import knee_experiment, runner
-from ns_drake.knee_experiment import FORCE_AXIS_NAMES
-from ns_drake.metrics import PAPER_TABLE2, PAPER_TABLE3_FORCE, format_comparison
+from ns_drake.experiments import knee as knee_experiment
+from ns_drake.experiments.knee import FORCE_AXIS_NAMES
+from ns_drake.experiments.metrics import PAPER_TABLE2, PAPER_TABLE3_FORCE, format_comparison
+from ns_drake.sim import runner
 
 PAPER = {"position": PAPER_TABLE2, "force": PAPER_TABLE3_FORCE}
 

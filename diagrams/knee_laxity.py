@@ -39,9 +39,10 @@ from typing import Any
 
 import numpy as np
 
-from ns_drake import laxity, runner
-from ns_drake.laxity import AXES, LaxityJob, LaxityProtocol
-from ns_drake.scenario import Scenario
+from ns_drake.config.scenario import Scenario
+from ns_drake.experiments import laxity
+from ns_drake.experiments.laxity import AXES, LaxityJob, LaxityProtocol
+from ns_drake.sim import runner
 
 KNEES = {"intact": "knee_laxity", "acl_deficient": "knee_laxity_acl_deficient"}
 COLORS = {"intact": "C0", "acl_deficient": "C3"}

@@ -17,8 +17,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from ns_drake import runner
-from ns_drake.station import make_station
+from ns_drake.sim import runner
+from ns_drake.station.station import make_station
 
 # Five poses [deg] that swing the arm around its workspace; all well inside the limits.
 POSES_DEG = np.array(

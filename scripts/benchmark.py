@@ -35,11 +35,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from ns_drake import contact_experiment, knee_experiment
-from ns_drake.control._jit import HAVE_NUMBA
-from ns_drake.kinematics import solve_ik
-from ns_drake.scenario import load_scenario
-from ns_drake.station import make_station
+from ns_drake._jit import HAVE_NUMBA
+from ns_drake.config.scenario import load_scenario
+from ns_drake.experiments import contact as contact_experiment
+from ns_drake.experiments import knee as knee_experiment
+from ns_drake.station.kinematics import solve_ik
+from ns_drake.station.station import make_station
 
 
 def _stats(samples_s: list[float]) -> dict[str, float]:

@@ -58,15 +58,17 @@ import numpy as np
 # The repository root on the path, so the script runs from a checkout without installing.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from ns_drake import contact_experiment, knee_experiment, runner  # noqa: E402
+from ns_drake.config.scenario import ScenarioError, load_scenario  # noqa: E402
 from ns_drake.control import factory  # noqa: E402
 from ns_drake.control.baselines import (  # noqa: E402
     closed_loop_coupling,
     split_coupling,
     task_jacobians,
 )
-from ns_drake.metrics import PAPER_TABLE1, PAPER_TABLE2  # noqa: E402
-from ns_drake.scenario import ScenarioError, load_scenario  # noqa: E402
+from ns_drake.experiments import contact as contact_experiment  # noqa: E402
+from ns_drake.experiments import knee as knee_experiment  # noqa: E402
+from ns_drake.experiments.metrics import PAPER_TABLE1, PAPER_TABLE2  # noqa: E402
+from ns_drake.sim import runner  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -230,7 +232,7 @@ def run_force_step(kind: str, duration: float) -> dict:
     """Flat probe, noise off, paper contact gains: position held, force 10 -> 20 N."""
     from pydrake.trajectories import PiecewisePolynomial
 
-    from ns_drake.tasks import TaskTrajectories
+    from ns_drake.experiments.tasks import TaskTrajectories
 
     step_at = 0.4 * duration
     scenario = load_scenario(

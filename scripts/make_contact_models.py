@@ -14,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ns_drake.geometry import (
+from ns_drake.geometry.contact import (
     FemurReplicaParams,
     PlateauParams,
     femur_replica_sdf,

@@ -14,8 +14,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from ns_drake.geometry import mesh_to_obj
-from ns_drake.knee_geometry import KneeParams, femur_sdf, knee_plateau_mesh, tibia_sdf
+from ns_drake.geometry.contact import mesh_to_obj
+from ns_drake.geometry.knee import KneeParams, femur_sdf, knee_plateau_mesh, tibia_sdf
 
 __all__ = ["render", "main"]
 

@@ -15,7 +15,7 @@ trials), OUT/summary_<measure>.csv and OUT/<measure>.png (line or heat map).
 A bad --param, --set or key exits 2 with one line naming the key, before a cluster starts.
 """
 
-from ns_drake.sweep import main
+from ns_drake.studies.sweep import main
 
 # The guard is required, not style: Dask starts its workers with multiprocessing "spawn",
 # which re-imports this file in every worker process.

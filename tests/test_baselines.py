@@ -21,12 +21,7 @@ import numpy as np
 import pytest
 from pydrake.trajectories import PiecewisePolynomial
 
-from ns_drake import contact_experiment, runner
-from ns_drake.contact_experiment import (
-    CONTACT_FORCE_DIRECTIONS,
-    CONTACT_POSITION_AXES,
-    build_contact_diagram,
-)
+from ns_drake.config.scenario import load_scenario
 from ns_drake.control import factory, projections
 from ns_drake.control.baselines import (
     AdmittanceController,
@@ -39,9 +34,15 @@ from ns_drake.control.baselines import (
     task_jacobians,
 )
 from ns_drake.control.null_space import NullSpaceController
-from ns_drake.scenario import load_scenario
-from ns_drake.tasks import TaskTrajectories, quintic_path
-from ns_drake.wiring import make_station_controller
+from ns_drake.experiments import contact as contact_experiment
+from ns_drake.experiments.contact import (
+    CONTACT_FORCE_DIRECTIONS,
+    CONTACT_POSITION_AXES,
+    build_contact_diagram,
+)
+from ns_drake.experiments.tasks import TaskTrajectories, quintic_path
+from ns_drake.experiments.wiring import make_station_controller
+from ns_drake.sim import runner
 
 ROOT = Path(__file__).resolve().parents[1]
 STEP_AT, DURATION, F0, F1 = 1.0, 2.5, 10.0, 20.0
@@ -86,7 +87,7 @@ def _in_plane_error_mm(cd, log) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def flat_station():
-    from ns_drake.station import make_station
+    from ns_drake.station.station import make_station
 
     scenario = load_scenario("flat_contact")
     return scenario, make_station(scenario), contact_experiment.task_frame(scenario)
@@ -149,7 +150,7 @@ def test_one_update_splits_the_rows_as_each_law_says(axes_name, flat_station):
     # One control update at a generic configuration, on the contact task's rows (one
     # force axis) and on the knee task's (three): where the force loop's joint velocity
     # lands in Cartesian space is the whole difference between the laws.
-    from ns_drake.knee_experiment import KNEE_FORCE_DIRECTIONS, KNEE_POSITION_AXES
+    from ns_drake.experiments.knee import KNEE_FORCE_DIRECTIONS, KNEE_POSITION_AXES
 
     axes, dirs = {
         "contact": (CONTACT_POSITION_AXES, CONTACT_FORCE_DIRECTIONS),

@@ -24,8 +24,8 @@ import pytest
 from matplotlib.image import imread
 from pydrake.geometry import StartMeshcat
 
-from ns_drake.scenario import load_scenario
-from ns_drake.station import make_station
+from ns_drake.config.scenario import load_scenario
+from ns_drake.station.station import make_station
 
 REPO = Path(__file__).resolve().parents[1]
 CHROMIUM = Path(os.environ.get("NS_DRAKE_CHROMIUM", "/usr/bin/chromium"))

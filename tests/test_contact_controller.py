@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from pydrake.trajectories import PiecewisePolynomial
 
-from ns_drake import runner
-from ns_drake.contact_experiment import build_contact_diagram
+from ns_drake.config.scenario import load_scenario
 from ns_drake.control.force_loop_model import force_step_response, step_measures
-from ns_drake.scenario import load_scenario
-from ns_drake.tasks import TaskTrajectories
+from ns_drake.experiments.contact import build_contact_diagram
+from ns_drake.experiments.tasks import TaskTrajectories
+from ns_drake.sim import runner
 
 STEP_AT, DURATION, F0, F1 = 1.0, 2.6, 10.0, 20.0
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ns_drake import contact_experiment
-from ns_drake.scenario import load_scenario
+from ns_drake.config.scenario import load_scenario
+from ns_drake.experiments import contact as contact_experiment
 
 DURATION = 3.5
 

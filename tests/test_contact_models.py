@@ -34,7 +34,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 
-from ns_drake.geometry import (
+from ns_drake.geometry.contact import (
     FemurReplicaParams,
     PlateauParams,
     condyle_plane_depth,

@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 from pydrake.trajectories import PiecewisePolynomial
 
-from ns_drake import contact_experiment, runner
-from ns_drake.scenario import load_scenario
-from ns_drake.tasks import TaskTrajectories
+from ns_drake.config.scenario import load_scenario
+from ns_drake.experiments import contact as contact_experiment
+from ns_drake.experiments.tasks import TaskTrajectories
+from ns_drake.sim import runner
 
 NOISELESS = ["sensor.noise_std_n=0", "sensor.noise_std_nm=0"]
 
@@ -217,7 +218,7 @@ def test_passing_a_wrist_singularity_keeps_commands_bounded():
     # and the speed scaling keeps it within the limits.
     q_deg = [0.0, 40.0, 138.0, 0.0, 2.0, 0.0]
     scenario = load_scenario("flat_contact", overrides=NOISELESS)
-    from ns_drake.station import make_station
+    from ns_drake.station.station import make_station
 
     station = make_station(scenario)
     context = station.plant.CreateDefaultContext()

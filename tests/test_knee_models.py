@@ -34,7 +34,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 
-from ns_drake.knee_geometry import (
+from ns_drake.geometry.knee import (
     FLEXION_AXIS_IN_KNEE_FRAME,
     LIGAMENT_INSERTIONS,
     NOMINAL_LOAD_N,

@@ -22,7 +22,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 
-from ns_drake.laxity import (
+from ns_drake.config.scenario import load_scenario
+from ns_drake.experiments.laxity import (
     AXES,
     LaxityLoadLimiter,
     LaxityProtocol,
@@ -33,7 +34,6 @@ from ns_drake.laxity import (
     protocol_from_scenario,
     run_laxity,
 )
-from ns_drake.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 ENTRY_KEYS = {

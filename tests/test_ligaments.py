@@ -25,7 +25,7 @@ from pydrake.multibody.tree import FixedOffsetFrame, SpatialInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from ns_drake.ligaments import (
+from ns_drake.station.ligaments import (
     BlankevoortLigaments,
     LigamentSpec,
     blankevoort_tension,

@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from ns_drake.metrics import (
+from ns_drake.experiments.metrics import (
     PAPER_TABLE1,
     PAPER_TABLE1_10MM_S,
     PAPER_TABLE2,

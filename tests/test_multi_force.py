@@ -16,16 +16,17 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.trajectories import PiecewisePolynomial
 
-from ns_drake import knee_experiment, runner
-from ns_drake.contact_experiment import TOOL_DOWN
+from ns_drake.config.scenario import load_scenario
 from ns_drake.control.base import ControlGains
 from ns_drake.control.force_loop_model import force_step_response, step_measures
 from ns_drake.control.null_space import NullSpaceController
-from ns_drake.kinematics import solve_ik
-from ns_drake.scenario import load_scenario
-from ns_drake.station import make_station
-from ns_drake.tasks import TaskTrajectories
-from ns_drake.wiring import add_force_reference, add_pose_reference, connect_controller
+from ns_drake.experiments import knee as knee_experiment
+from ns_drake.experiments.contact import TOOL_DOWN
+from ns_drake.experiments.tasks import TaskTrajectories
+from ns_drake.experiments.wiring import add_force_reference, add_pose_reference, connect_controller
+from ns_drake.sim import runner
+from ns_drake.station.kinematics import solve_ik
+from ns_drake.station.station import make_station
 
 F0, F1 = 10.0, 20.0
 STEPS_AT = (1.0, 2.5, 4.0)  # x, y, z steps, one after the other

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from ns_drake.scenario import (
+from ns_drake.config.scenario import (
     Scenario,
     ScenarioError,
     load_scenario,

@@ -12,9 +12,9 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from ns_drake.runner import Logs
-from ns_drake.scenario import load_scenario
-from ns_drake.station import make_station
+from ns_drake.config.scenario import load_scenario
+from ns_drake.sim.runner import Logs
+from ns_drake.station.station import make_station
 
 Q0 = np.radians([0.0, 30.0, 100.0, 0.0, 50.0, 0.0])
 

@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ns_drake import sweep
-from ns_drake.scenario import ScenarioError
-from ns_drake.sweep import (
+from ns_drake.config.scenario import ScenarioError
+from ns_drake.studies import sweep
+from ns_drake.studies.sweep import (
     Study,
     SweepError,
     parse_param,

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from pydrake.trajectories import PiecewisePolynomial
 
-from ns_drake import tasks
-from ns_drake.tasks import (
+from ns_drake.experiments import tasks
+from ns_drake.experiments.tasks import (
     LOGO_WAYPOINTS_M,
     flexion_trajectory,
     knee_force_profile,

@@ -26,8 +26,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable, ModelInstanceIndex
 from pydrake.systems.framework import LeafSystem
 
+from ns_drake._jit import jit
 from ns_drake.control import projections as proj
-from ns_drake.control._jit import jit
 
 
 @dataclass(frozen=True)

@@ -42,8 +42,8 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable, ModelInstanceIndex
 
+from ns_drake._jit import jit
 from ns_drake.control import projections as proj
-from ns_drake.control._jit import jit
 from ns_drake.control.base import (
     P_H,
     P_KMIN,

@@ -23,7 +23,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ns_drake.control._jit import jit
+from ns_drake._jit import jit
 
 __all__ = [
     "selection_matrix",

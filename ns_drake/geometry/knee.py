@@ -62,7 +62,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ns_drake.geometry import (
+from ns_drake.geometry.contact import (
     _SDF_HEADER,
     PACKAGE_NAME,
     _fmt,

@@ -59,10 +59,10 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import PiecewisePolynomial
 
-from ns_drake.scenario import Scenario
-from ns_drake.sensors import ForceTorqueSensor, SensorFaults, Window
+from ns_drake.config.scenario import Scenario
+from ns_drake.station.ft_sensor import ForceTorqueSensor, SensorFaults, Window
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 RX90B_URL = "package://ns_drake_models/rx90b/rx90b.urdf"
 
 # Tool and environment models per environment.kind: (tool url, tool model, environment url).
@@ -397,7 +397,7 @@ class Station(Diagram):
         Insertion points are in the knee frames, which coincide at 0 deg flexion (the
         reference pose), so each slack length follows from the reference strain.
         """
-        from ns_drake.ligaments import (
+        from ns_drake.station.ligaments import (
             BlankevoortLigaments,
             LigamentSpec,
             slack_length_from_reference_strain,

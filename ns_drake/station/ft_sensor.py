@@ -30,7 +30,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, Frame, JointIndex, ModelInstanceIndex
 from pydrake.systems.framework import LeafSystem
 
-from ns_drake.control._jit import jit
+from ns_drake._jit import jit
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 _ZERO6 = np.zeros(6)

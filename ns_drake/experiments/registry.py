@@ -7,7 +7,7 @@ can run it from a pickled Scenario.
 
 from __future__ import annotations
 
-from ns_drake.scenario import Scenario
+from ns_drake.config.scenario import Scenario
 
 # experiment -> the named scenario its diagram script starts from.
 BASE_SCENARIOS = {"contact": "contact_logo", "knee": "knee_flexion"}
@@ -16,9 +16,9 @@ BASE_SCENARIOS = {"contact": "contact_logo", "knee": "knee_flexion"}
 def run_experiment(experiment: str, scenario: Scenario) -> dict:
     """Runs one experiment; returns its metrics (``status`` says how the run ended)."""
     if experiment == "contact":
-        from ns_drake import contact_experiment as module
+        from ns_drake.experiments import contact as module
     elif experiment == "knee":
-        from ns_drake import knee_experiment as module
+        from ns_drake.experiments import knee as module
     else:
         raise ValueError(
             f"experiment must be one of {', '.join(BASE_SCENARIOS)}, got {experiment!r}"

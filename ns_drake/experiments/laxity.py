@@ -87,10 +87,9 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from ns_drake import runner
+from ns_drake.config.scenario import Scenario
 from ns_drake.control.null_space import NullSpaceController, NullSpaceGains
-from ns_drake.kinematics import solve_ik
-from ns_drake.knee_experiment import (
+from ns_drake.experiments.knee import (
     FORCE_AXIS_NAMES,
     KNEE_FORCE_DIRECTIONS,
     KNEE_POSITION_AXES,
@@ -98,17 +97,18 @@ from ns_drake.knee_experiment import (
     femur_motion_in_task_frame,
     task_frame,
 )
-from ns_drake.knee_geometry import FLEXION_AXIS_IN_KNEE_FRAME
-from ns_drake.scenario import Scenario
-from ns_drake.station import LIGAMENT_NAMES, make_station
-from ns_drake.tasks import QUINTIC_PEAK_RATE, TaskTrajectories
-from ns_drake.wiring import (
+from ns_drake.experiments.tasks import QUINTIC_PEAK_RATE, TaskTrajectories
+from ns_drake.experiments.wiring import (
     LOG_PERIOD_S,
     add_pose_reference,
     add_safety_monitor,
     add_standard_logs,
     connect_controller,
 )
+from ns_drake.geometry.knee import FLEXION_AXIS_IN_KNEE_FRAME
+from ns_drake.sim import runner
+from ns_drake.station.kinematics import solve_ik
+from ns_drake.station.station import LIGAMENT_NAMES, make_station
 
 __all__ = [
     "AXES",

@@ -19,7 +19,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, ModelInstanceIndex
 from pydrake.systems.framework import LeafSystem
 
-from ns_drake.scenario import SafetyConfig
+from ns_drake.config.scenario import SafetyConfig
 
 # Reason codes of the status output; messages are made by ``stop_reason``.
 OK, FORCE, FORCE_AXIS, TORQUE, JOINT_LIMIT, JOINT_SPEED, WORKSPACE, SENSOR_NAN = range(8)

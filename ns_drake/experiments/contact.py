@@ -17,16 +17,11 @@ from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
+from ns_drake.config.scenario import Scenario
 from ns_drake.control.base import TaskSpaceController
-from ns_drake.kinematics import solve_ik
-from ns_drake.metrics import contact_metrics
-from ns_drake.runner import Logs
-from ns_drake.safety import SafetyMonitor
-from ns_drake.scenario import Scenario
-from ns_drake.station import Station, make_station
-from ns_drake.tasks import TaskTrajectories, make_contact_task
-from ns_drake.visualization import TcpTrace, desired_path_in_world
-from ns_drake.wiring import (
+from ns_drake.experiments.metrics import contact_metrics
+from ns_drake.experiments.tasks import TaskTrajectories, make_contact_task
+from ns_drake.experiments.wiring import (
     add_force_reference,
     add_pose_reference,
     add_safety_monitor,
@@ -37,6 +32,11 @@ from ns_drake.wiring import (
     nominal_task_frame,
     simulate_experiment,
 )
+from ns_drake.sim.runner import Logs
+from ns_drake.station.kinematics import solve_ik
+from ns_drake.station.safety import SafetyMonitor
+from ns_drake.station.station import Station, make_station
+from ns_drake.viz.meshcat import TcpTrace, desired_path_in_world
 
 # Contact task rows of [w; v] in K: attitude held (w_x, w_y, w_z) and the two in-plane
 # translations (v_x, v_y). Five rows on a six-joint arm leave exactly the one-dimensional

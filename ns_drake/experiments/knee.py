@@ -20,17 +20,11 @@ from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
+from ns_drake.config.scenario import Scenario
 from ns_drake.control.base import TaskSpaceController
-from ns_drake.kinematics import solve_ik
-from ns_drake.knee_geometry import FLEXION_AXIS_IN_KNEE_FRAME
-from ns_drake.metrics import knee_metrics
-from ns_drake.runner import Logs
-from ns_drake.safety import SafetyMonitor
-from ns_drake.scenario import Scenario
-from ns_drake.station import Station, make_station
-from ns_drake.tasks import TaskTrajectories, make_knee_task
-from ns_drake.visualization import LigamentLines
-from ns_drake.wiring import (
+from ns_drake.experiments.metrics import knee_metrics
+from ns_drake.experiments.tasks import TaskTrajectories, make_knee_task
+from ns_drake.experiments.wiring import (
     LOG_PERIOD_S,
     add_force_reference,
     add_pose_reference,
@@ -42,6 +36,12 @@ from ns_drake.wiring import (
     nominal_task_frame,
     simulate_experiment,
 )
+from ns_drake.geometry.knee import FLEXION_AXIS_IN_KNEE_FRAME
+from ns_drake.sim.runner import Logs
+from ns_drake.station.kinematics import solve_ik
+from ns_drake.station.safety import SafetyMonitor
+from ns_drake.station.station import Station, make_station
+from ns_drake.viz.meshcat import LigamentLines
 
 # The three rotations are the position task: flexion follows the trajectory, the other two
 # (varus-valgus, internal-external rotation) are held. That leaves a three-dimensional

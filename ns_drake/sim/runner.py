@@ -28,7 +28,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus, OutputPort
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
-from ns_drake.scenario import Scenario, ScenarioError, load_scenario, scenario_to_yaml
+from ns_drake.config.scenario import Scenario, ScenarioError, load_scenario, scenario_to_yaml
 
 
 def add_common_arguments(parser: argparse.ArgumentParser, name: str) -> None:

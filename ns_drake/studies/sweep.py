@@ -51,13 +51,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ns_drake.experiments import BASE_SCENARIOS
-from ns_drake.scenario import Scenario, ScenarioError, load_scenario
+from ns_drake.config.scenario import Scenario, ScenarioError, load_scenario
+from ns_drake.experiments.registry import BASE_SCENARIOS
 
 if TYPE_CHECKING:  # Dask is imported lazily: parsing, planning and --help do not need it.
     from distributed import Client
 
-DEFAULT_RUNNER = "ns_drake.experiments:run_experiment"
+DEFAULT_RUNNER = "ns_drake.experiments.registry:run_experiment"
 DEFAULT_MEASURE = "force_error_mean_n"
 RESULTS_CSV = "results.csv"
 SURFACE_KEY = "environment.surface_offset_m"
@@ -562,7 +562,7 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
 def _warm_up(experiment: str) -> int:
     """Runs a 10 ms trial in a worker: imports Drake, compiles (or loads) the numba laws
     and parses the models, one-off costs per process that a benchmark should not time."""
-    from ns_drake.experiments import run_experiment
+    from ns_drake.experiments.registry import run_experiment
 
     scenario = load_scenario(BASE_SCENARIOS[experiment], overrides=["duration_s=0.01"])
     run_experiment(experiment, scenario)

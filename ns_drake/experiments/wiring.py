@@ -14,12 +14,12 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 from pydrake.systems.primitives import Demultiplexer, MatrixGain, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from ns_drake import runner
-from ns_drake.runner import Logs
-from ns_drake.safety import SafetyMonitor
-from ns_drake.scenario import SafetyConfig
-from ns_drake.station import Station
-from ns_drake.visualization import ForceScale, SliderClock, WarpedTrajectorySource
+from ns_drake.config.scenario import SafetyConfig
+from ns_drake.sim import runner
+from ns_drake.sim.runner import Logs
+from ns_drake.station.safety import SafetyMonitor
+from ns_drake.station.station import Station
+from ns_drake.viz.meshcat import ForceScale, SliderClock, WarpedTrajectorySource
 
 LOG_PERIOD_S = 0.002
 

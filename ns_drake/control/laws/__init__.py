@@ -1,0 +1,1 @@
+"""The control laws, one module each, on the shared TaskSpaceController skeleton."""

@@ -1,0 +1,1 @@
+"""Closed-form facts of the generated models (frames, axes, heights, contact stiffness)."""

@@ -1,0 +1,1 @@
+"""Many runs of an experiment on Dask: parameter studies, controller comparisons, protocols."""

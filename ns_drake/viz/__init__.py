@@ -1,0 +1,1 @@
+"""Meshcat extras: ligament lines, TCP traces, sliders on a warped clock."""
