@@ -1,10 +1,11 @@
 """Tests of the contact experiment's generated models (femur replica, tibia plateau).
 
 Why: the paper's force-error peaks come from the geometry (two condyles on a curved, walled
-plateau), so the models must be what ns_drake.geometry documents: the committed files up to
-date, the plateau mesh a closed, outward-oriented surface that matches plateau_height, and,
-in a Drake simulation, the condyles' hydroelastic contact carrying the load on both
-compartments with the designed stiffness (~10 kN/m around 30 N, the paper's c).
+plateau), so the models must be what ns_drake.geometry.contact documents: the committed files
+(scripts/modelgen/contact.py) up to date, the plateau mesh a closed, outward-oriented surface
+that matches plateau_height, and, in a Drake simulation, the condyles' hydroelastic contact
+carrying the load on both compartments with the designed stiffness (~10 kN/m around 30 N, the
+paper's c).
 
 Run with ``pytest -s`` to see the measured penetration, stiffness and wall time.
 """
@@ -12,44 +13,30 @@ Run with ``pytest -s`` to see the measured penetration, stiffness and wall time.
 from __future__ import annotations
 
 import dataclasses
-import subprocess
-import sys
-import time
-from pathlib import Path
+from functools import partial
 
+import _model_checks as checks
 import numpy as np
 import pytest
-from pydrake.common.value import AbstractValue
+from modelgen.contact import femur_mass_properties, femur_replica_sdf, plateau_mesh, render
 from pydrake.geometry import AddRigidHydroelasticProperties, Box, ProximityProperties
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import (
-    AddMultibodyPlant,
-    ExternallyAppliedSpatialForce,
-    MultibodyPlantConfig,
-)
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import FixedOffsetFrame, PrismaticJoint
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantValueSource
 
 from ns_drake.geometry.contact import (
     FemurReplicaParams,
     PlateauParams,
     condyle_plane_depth,
-    femur_mass_properties,
     femur_plane_depth,
     femur_plane_stiffness,
-    femur_replica_sdf,
     modulus_for_stiffness,
     plateau_height,
-    plateau_mesh,
 )
 
-REPO = Path(__file__).resolve().parents[1]
-MODELS = REPO / "models"
-CONTACT = MODELS / "contact"
+CONTACT = checks.MODELS / "contact"
 
 # Loads of the static tests [N] (total normal force on the femur, its weight included):
 # they bracket the paper's 30 N mid-range, so their secant approximates dF/ddepth at 30 N.
@@ -89,67 +76,30 @@ FEMUR_DOWN_RPY = (0.0, np.pi, 0.0)
 
 
 def test_generated_files_are_up_to_date():
-    result = subprocess.run(
-        [sys.executable, str(REPO / "scripts" / "make_contact_models.py"), "--check"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert result.returncode == 0, result.stderr
-
-
-def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    vertices, faces = [], []
-    for line in path.read_text().splitlines():
-        if line.startswith("v "):
-            vertices.append([float(t) for t in line.split()[1:4]])
-        elif line.startswith("f "):
-            faces.append([int(t.split("/")[0]) - 1 for t in line.split()[1:4]])
-    return np.array(vertices), np.array(faces)
+    checks.assert_committed(render())
 
 
 @pytest.fixture(scope="module")
 def obj_mesh() -> tuple[np.ndarray, np.ndarray]:
-    return _read_obj(CONTACT / PlateauParams().mesh_file)
+    return checks.read_obj(CONTACT / PlateauParams().mesh_file)
 
 
 def test_mesh_is_watertight_and_outward(obj_mesh):
-    vertices, faces = obj_mesh
-    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    # Consistent orientation: every directed edge once, and its reverse exactly once.
-    assert len(np.unique(directed, axis=0)) == len(directed)
-    undirected, counts = np.unique(np.sort(directed, axis=1), axis=0, return_counts=True)
-    assert np.all(counts == 2), "every edge must be shared by exactly two faces"
-    assert len(undirected) * 2 == len(directed)
-    # No degenerate triangles (Drake rejects zero-area faces in some queries).
-    v0, v1, v2 = (vertices[faces[:, k]] for k in range(3))
-    cross = np.cross(v1 - v0, v2 - v0)
-    assert np.min(np.linalg.norm(cross, axis=1)) > 1e-9
-    # Outward normals: positive signed volume, equal to the heightfield's volume.
-    volume = np.sum(np.einsum("ij,ij->i", v0, np.cross(v1, v2))) / 6.0
     p = PlateauParams()
-    xs = np.linspace(-p.length_x / 2, p.length_x / 2, 801)
-    ys = np.linspace(-p.width_y / 2, p.width_y / 2, 601)
-    X, Y = np.meshgrid(xs, ys, indexing="ij")
-    expected = np.trapezoid(np.trapezoid(plateau_height(X, Y) + p.bottom_depth, ys), xs)
-    assert volume > 0
-    assert volume == pytest.approx(expected, rel=1e-3)
-    # The top's normals point up (away from the body) wherever the surface is not a wall.
-    top = np.all(vertices[faces][:, :, 2] > -p.bottom_depth + 1e-9, axis=1)
-    assert np.all(cross[top, 2] > 0)
+    expected = checks.heightfield_volume(
+        plateau_height, p.length_x, p.width_y, -p.bottom_depth, 801, 601
+    )
+    checks.assert_closed_outward_slab(*obj_mesh, -p.bottom_depth, expected)
 
 
 def test_plateau_height_matches_mesh(obj_mesh):
-    vertices, _ = obj_mesh
+    vertices, faces = obj_mesh
     p = PlateauParams()
-    top = vertices[vertices[:, 2] > -p.bottom_depth + 1e-9]
     nx = round(p.length_x / p.grid_step) + 1
     ny = round(p.width_y / p.grid_step) + 1
-    assert len(top) == nx * ny
-    # The OBJ stores micrometres.
-    np.testing.assert_allclose(plateau_height(top[:, 0], top[:, 1]), top[:, 2], atol=6e-7)
-    v_fn, f_fn = plateau_mesh(p)
-    assert v_fn.shape == vertices.shape and f_fn.shape == (len(obj_mesh[1]), 3)
+    checks.assert_top_matches_height(
+        vertices, -p.bottom_depth, plateau_height, nx * ny, plateau_mesh(p), len(faces)
+    )
 
 
 def test_plateau_shape():
@@ -201,8 +151,7 @@ def test_default_modulus_matches_design_rule():
 
 
 def _load_models(plant, *, with_plateau: bool, femur=None):
-    parser = Parser(plant)
-    parser.package_map().AddPackageXml(str(MODELS / "package.xml"))
+    parser = checks.models_parser(plant)
     if femur is None:
         parser.AddModels(str(CONTACT / "femur_replica.sdf"))
     else:  # The station's route for an overridden modulus: SDF text from the same generator.
@@ -241,6 +190,12 @@ def _free_start_pose(femur: FemurReplicaParams, R_down, depth: float):
     return RigidTransform(R, p_tcp - R.multiply(femur.tcp))
 
 
+def _body_speed(plant, context, body) -> float:
+    """Largest translational [m/s] or rotational [rad/s] speed component of ``body``."""
+    V = plant.EvalBodySpatialVelocityInWorld(context, body)
+    return max(np.abs(V.translational()).max(), np.abs(V.rotational()).max())
+
+
 def _press(approximation: str, loads, *, held_on_plane: bool):
     """Press the femur (tool axis down) with each total load; return rest results per load.
 
@@ -277,13 +232,7 @@ def _press(approximation: str, loads, *, held_on_plane: bool):
             )
             plant.AddJoint(PrismaticJoint("lift", plant.world_frame(), aligned, [0.0, 0.0, 1.0]))
         plant.Finalize()
-        gravity = -plant.gravity_field().gravity_vector()[2]
-        force = ExternallyAppliedSpatialForce()
-        force.body_index = body.index()
-        force.p_BoBq_B = femur.tcp
-        force.F_Bq_W = SpatialForce([0.0, 0.0, 0.0], [0.0, 0.0, -(load - femur.mass * gravity)])
-        source = builder.AddSystem(ConstantValueSource(AbstractValue.Make([force])))
-        builder.Connect(source.get_output_port(), plant.get_applied_spatial_force_input_port())
+        checks.press_down(builder, plant, body, femur.tcp, load, femur.mass)
         diagram = builder.Build()
         simulator = Simulator(diagram)
         context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
@@ -303,32 +252,12 @@ def _press(approximation: str, loads, *, held_on_plane: bool):
         else:
             plant.SetFreeBodyPose(context, body, _free_start_pose(femur, R_down, depth))
 
-        simulator.Initialize()
-        start = time.perf_counter()
-        while True:
-            simulator.AdvanceTo(simulator.get_context().get_time() + SETTLE_CHUNK_S)
-            V = plant.EvalBodySpatialVelocityInWorld(context, body)
-            speed = max(np.abs(V.translational()).max(), np.abs(V.rotational()).max())
-            if speed < REST_SPEED or simulator.get_context().get_time() >= SETTLE_MAX_S:
-                break
-        wall = time.perf_counter() - start
-        sim_time = simulator.get_context().get_time()
-
-        contacts = plant.get_contact_results_output_port().Eval(context)
-        infos = [
-            contacts.hydroelastic_contact_info(i)
-            for i in range(contacts.num_hydroelastic_contacts())
-        ]
-        # F_Ac_W acts on the body of the surface's geometry M; flip it where M is not the femur.
-        femur_ids = set(plant.GetCollisionGeometriesForBody(body))
-        force_on_femur = sum(
-            (
-                (1.0 if i.contact_surface().id_M() in femur_ids else -1.0)
-                * i.F_Ac_W().translational()
-                for i in infos
-            ),
-            np.zeros(3),
+        body_speed = partial(_body_speed, plant, context, body)
+        speed, wall, sim_time = checks.settle(
+            simulator, body_speed, SETTLE_CHUNK_S, SETTLE_MAX_S, REST_SPEED
         )
+        contacts, infos, forces = checks.hydroelastic_forces_on(plant, context, body)
+        force_on_femur = sum(forces, np.zeros(3))
         X_WB = plant.EvalBodyPoseInWorld(context, body)
         depths = []
         for centre in (femur.medial_center, femur.lateral_center):

@@ -1,11 +1,11 @@
 """Tests of the knee experiment's generated models (femur, tibia, plateau mesh, ligaments).
 
 Why: the knee experiment's controller, ligaments and station rely on the frames and the
-geometry that ns_drake.knee_geometry documents: the committed files up to date, the plateau
-mesh a closed, outward-oriented surface that matches knee_plateau_height, the femur's
-knee_center on the tibia frame at the reference pose, plausible ligament lengths, and, in
-Drake, both condyles carrying a compression load at 0-60 deg of flexion with about the
-paper's stiffness c = 250 kN/m around 20 N.
+geometry that ns_drake.geometry.knee documents: the committed files (scripts/modelgen/knee.py)
+up to date, the plateau mesh a closed, outward-oriented surface that matches
+knee_plateau_height, the femur's knee_center on the tibia frame at the reference pose,
+plausible ligament lengths, and, in Drake, both condyles carrying a compression load at 0-60
+deg of flexion with about the paper's stiffness c = 250 kN/m around 20 N.
 
 Run with ``pytest -s`` to see the measured penetration, stiffness and wall time.
 """
@@ -13,26 +13,18 @@ Run with ``pytest -s`` to see the measured penetration, stiffness and wall time.
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 import time
-from pathlib import Path
+from functools import partial
 
+import _model_checks as checks
 import numpy as np
 import pytest
-from pydrake.common.value import AbstractValue
+from modelgen.knee import femur_mass_properties, plateau_grid, plateau_mesh, render
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import (
-    AddMultibodyPlant,
-    ExternallyAppliedSpatialForce,
-    MultibodyPlantConfig,
-)
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import FixedOffsetFrame, PrismaticJoint
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantValueSource
 
 from ns_drake.geometry.knee import (
     FLEXION_AXIS_IN_KNEE_FRAME,
@@ -41,25 +33,22 @@ from ns_drake.geometry.knee import (
     PAPER_STIFFNESS_N_PER_M,
     KneeParams,
     condyle_centers,
-    condyle_lowest_points,
-    femur_mass_properties,
     femur_pose_in_tibia,
     flexion_rotation,
     knee_center_in_femur,
-    knee_compression_depth,
-    knee_compression_stiffness,
-    knee_plateau_grid,
     knee_plateau_height,
-    knee_plateau_mesh,
     ligament_lengths,
     ligament_reference_lengths,
-    modulus_for_knee_stiffness,
     plateau_contact_level,
 )
+from ns_drake.geometry.knee_condyles import (
+    condyle_lowest_points,
+    knee_compression_depth,
+    knee_compression_stiffness,
+    modulus_for_knee_stiffness,
+)
 
-REPO = Path(__file__).resolve().parents[1]
-MODELS = REPO / "models"
-KNEE = MODELS / "knee"
+KNEE = checks.MODELS / "knee"
 
 # Flexion angles of the contact tests [deg]: the paper's range (0-11.5 deg) and beyond.
 FLEXION_DEG = (0.0, 30.0, 60.0)
@@ -102,28 +91,12 @@ LIGAMENT_RANGES = {
 
 
 def test_generated_files_are_up_to_date():
-    result = subprocess.run(
-        [sys.executable, str(REPO / "scripts" / "make_knee_models.py"), "--check"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert result.returncode == 0, result.stderr
-
-
-def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    vertices, faces = [], []
-    for line in path.read_text().splitlines():
-        if line.startswith("v "):
-            vertices.append([float(t) for t in line.split()[1:4]])
-        elif line.startswith("f "):
-            faces.append([int(t.split("/")[0]) - 1 for t in line.split()[1:4]])
-    return np.array(vertices), np.array(faces)
+    checks.assert_committed(render())
 
 
 @pytest.fixture(scope="module")
 def obj_mesh() -> tuple[np.ndarray, np.ndarray]:
-    return _read_obj(KNEE / KneeParams().tibia.mesh_file)
+    return checks.read_obj(KNEE / KneeParams().tibia.mesh_file)
 
 
 def _bottom(p: KneeParams) -> float:
@@ -131,42 +104,22 @@ def _bottom(p: KneeParams) -> float:
 
 
 def test_mesh_is_watertight_and_outward(obj_mesh):
-    vertices, faces = obj_mesh
     p = KneeParams()
-    assert len(faces) < 4000  # Contact cost grows with the faces.
-    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    # Consistent orientation: every directed edge once, and its reverse exactly once.
-    assert len(np.unique(directed, axis=0)) == len(directed)
-    undirected, counts = np.unique(np.sort(directed, axis=1), axis=0, return_counts=True)
-    assert np.all(counts == 2), "every edge must be shared by exactly two faces"
-    assert len(undirected) * 2 == len(directed)
-    v0, v1, v2 = (vertices[faces[:, k]] for k in range(3))
-    cross = np.cross(v1 - v0, v2 - v0)
-    assert np.min(np.linalg.norm(cross, axis=1)) > 1e-9  # No degenerate triangles.
-    # Outward normals: positive signed volume, equal to the heightfield slab's volume.
-    volume = np.sum(np.einsum("ij,ij->i", v0, np.cross(v1, v2))) / 6.0
+    assert len(obj_mesh[1]) < 4000  # Contact cost grows with the faces.
     t = p.tibia
-    xs = np.linspace(-t.length_x / 2, t.length_x / 2, 561)
-    ys = np.linspace(-t.width_y / 2, t.width_y / 2, 801)
-    X, Y = np.meshgrid(xs, ys, indexing="ij")
-    expected = np.trapezoid(np.trapezoid(knee_plateau_height(X, Y) - _bottom(p), ys), xs)
-    assert volume > 0
-    assert volume == pytest.approx(expected, rel=1e-3)
-    # The top's normals point up (away from the body).
-    top = np.all(vertices[faces][:, :, 2] > _bottom(p) + 1e-9, axis=1)
-    assert np.all(cross[top, 2] > 0)
+    expected = checks.heightfield_volume(
+        knee_plateau_height, t.length_x, t.width_y, _bottom(p), 561, 801
+    )
+    checks.assert_closed_outward_slab(*obj_mesh, _bottom(p), expected)
 
 
 def test_plateau_height_matches_mesh(obj_mesh):
     vertices, faces = obj_mesh
     p = KneeParams()
-    top = vertices[vertices[:, 2] > _bottom(p) + 1e-9]
-    xs, ys = knee_plateau_grid(p)
-    assert len(top) == len(xs) * len(ys)
-    # The OBJ stores micrometres.
-    np.testing.assert_allclose(knee_plateau_height(top[:, 0], top[:, 1]), top[:, 2], atol=6e-7)
-    v_fn, f_fn = knee_plateau_mesh(p)
-    assert v_fn.shape == vertices.shape and f_fn.shape == faces.shape
+    xs, ys = plateau_grid(p)
+    checks.assert_top_matches_height(
+        vertices, _bottom(p), knee_plateau_height, len(xs) * len(ys), plateau_mesh(p), len(faces)
+    )
 
 
 def test_plateau_shape():
@@ -298,18 +251,12 @@ def test_ligament_reference_lengths_and_cruciates_cross():
 # --- Drake --------------------------------------------------------------------------------
 
 
-def _parser(plant) -> Parser:
-    parser = Parser(plant)
-    parser.package_map().AddPackageXml(str(MODELS / "package.xml"))
-    return parser
-
-
 def test_frames_and_properties_in_drake():
     """knee_center/tcp sit on the tibia frame at the reference pose; SDF properties parse."""
     p = KneeParams()
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=TIME_STEP), builder)
-    parser = _parser(plant)
+    parser = checks.models_parser(plant)
     parser.AddModels(str(KNEE / "femur.sdf"))
     parser.AddModels(str(KNEE / "tibia.sdf"))
     tibia = plant.GetBodyByName("tibia", plant.GetModelInstanceByName("knee_tibia"))
@@ -352,13 +299,18 @@ def test_frames_and_properties_in_drake():
     assert props.GetProperty("material", "relaxation_time") == 0.0
 
 
+def _lift_speed(lift: PrismaticJoint, context) -> float:
+    """Speed [m/s] of the femur along its prismatic lift joint."""
+    return abs(lift.get_translation_rate(context))
+
+
 def _press(theta: float, load: float, *, timing_s: float = 0.0) -> dict:
     """Femur at flexion ``theta`` on a prismatic z joint, pressed down with ``load`` [N]."""
     p = KneeParams()
     builder = DiagramBuilder()
     config = MultibodyPlantConfig(time_step=TIME_STEP, discrete_contact_approximation="sap")
     plant, _ = AddMultibodyPlant(config, builder)
-    parser = _parser(plant)
+    parser = checks.models_parser(plant)
     parser.AddModels(str(KNEE / "femur.sdf"))
     parser.AddModels(str(KNEE / "tibia.sdf"))
     femur, tibia = plant.GetBodyByName("femur"), plant.GetBodyByName("tibia")
@@ -371,14 +323,7 @@ def _press(theta: float, load: float, *, timing_s: float = 0.0) -> dict:
     joint_frame = plant.AddFrame(FixedOffsetFrame("lift_frame", femur.body_frame(), X_FJ))
     lift = plant.AddJoint(PrismaticJoint("lift", plant.world_frame(), joint_frame, [0, 0, 1]))
     plant.Finalize()
-
-    gravity = -plant.gravity_field().gravity_vector()[2]
-    force = ExternallyAppliedSpatialForce()
-    force.body_index = femur.index()
-    force.p_BoBq_B = knee_center_in_femur(p)[:3, 3]
-    force.F_Bq_W = SpatialForce(np.zeros(3), [0.0, 0.0, -(load - p.femur.mass * gravity)])
-    source = builder.AddSystem(ConstantValueSource(AbstractValue.Make([force])))
-    builder.Connect(source.get_output_port(), plant.get_applied_spatial_force_input_port())
+    checks.press_down(builder, plant, femur, knee_center_in_femur(p)[:3, 3], load, p.femur.mass)
     simulator = Simulator(builder.Build())
     context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
 
@@ -388,29 +333,16 @@ def _press(theta: float, load: float, *, timing_s: float = 0.0) -> dict:
     surface = max(float(knee_plateau_height(t[0], t[1], p)) - t[2] for t in tips.values())
     lift.set_translation(context, surface - depth)
 
-    simulator.Initialize()
-    start = time.perf_counter()
-    while True:
-        simulator.AdvanceTo(simulator.get_context().get_time() + SETTLE_CHUNK_S)
-        speed = abs(lift.get_translation_rate(context))
-        if speed < REST_SPEED or simulator.get_context().get_time() >= SETTLE_MAX_S:
-            break
-    wall, sim_time = time.perf_counter() - start, simulator.get_context().get_time()
+    lift_speed = partial(_lift_speed, lift, context)
+    speed, wall, sim_time = checks.settle(
+        simulator, lift_speed, SETTLE_CHUNK_S, SETTLE_MAX_S, REST_SPEED
+    )
     if timing_s > 0.0:
         start = time.perf_counter()
         simulator.AdvanceTo(sim_time + timing_s)
         wall, sim_time = time.perf_counter() - start, timing_s
 
-    contacts = plant.get_contact_results_output_port().Eval(context)
-    infos = [
-        contacts.hydroelastic_contact_info(i) for i in range(contacts.num_hydroelastic_contacts())
-    ]
-    # F_Ac_W acts on the body of the surface's geometry M; flip it where M is not the femur.
-    femur_ids = set(plant.GetCollisionGeometriesForBody(femur))
-    forces = [
-        (1.0 if i.contact_surface().id_M() in femur_ids else -1.0) * i.F_Ac_W().translational()
-        for i in infos
-    ]
+    contacts, infos, forces = checks.hydroelastic_forces_on(plant, context, femur)
     z = lift.get_translation(context)
     # Overlap of each exact condyle with the true plateau surface.
     penetration = {

@@ -3,31 +3,28 @@
 Why: every controller in ns_drake relies on the arm's kinematics and limits matching the RX90B
 data sheet, and on the Drake-specific parts of the URDF (actuators, rotor inertia, gear ratio)
 actually being read. The data sheet values are restated here on purpose, independently of the
-generator, so an accidental edit of a generator constant fails a test. Estimates (efforts, gear
-ratios, rotor inertias) have no outside reference and are compared to the generator's constants.
+generator (scripts/modelgen/rx90b.py), so an accidental edit of a generator constant fails a
+test. Estimates (efforts, gear ratios, rotor inertias) have no outside reference and are
+compared to the generator's constants.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import subprocess
-import sys
 from dataclasses import dataclass
-from pathlib import Path
 from types import ModuleType
 
+import _model_checks as checks
 import numpy as np
 import pytest
+from modelgen import rx90b
 from pydrake.geometry import Role, SceneGraph
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-PACKAGE_XML = REPO_ROOT / "models" / "package.xml"
-GENERATOR = REPO_ROOT / "scripts" / "make_rx90b_model.py"
+PACKAGE_XML = checks.MODELS / "package.xml"
 URDF_URL = "package://ns_drake_models/rx90b/rx90b.urdf"
 
 # RX90B data sheet values (shared/design.md "The robot").
@@ -58,20 +55,10 @@ class Arm:
     model: ModelInstanceIndex
 
 
-def _load_generator() -> ModuleType:
-    """Import the generator script as a module, for its estimate constants."""
-    spec = importlib.util.spec_from_file_location("make_rx90b_model", GENERATOR)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    # dataclasses look their module up in sys.modules while processing string annotations.
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.fixture(scope="module")
 def generator() -> ModuleType:
-    return _load_generator()
+    """The generator module, for its estimate constants."""
+    return rx90b
 
 
 @pytest.fixture(scope="module")
@@ -222,9 +209,5 @@ def test_generator_is_deterministic(generator: ModuleType) -> None:
     assert generator.render_urdf() == generator.render_urdf()
 
 
-def test_generated_file_is_up_to_date() -> None:
-    # sys.executable is the venv python when the tests run as `.venv/bin/python -m pytest`.
-    result = subprocess.run(
-        [sys.executable, str(GENERATOR), "--check"], capture_output=True, text=True, check=False
-    )
-    assert result.returncode == 0, result.stderr
+def test_generated_file_is_up_to_date(generator: ModuleType) -> None:
+    checks.assert_committed(generator.render())

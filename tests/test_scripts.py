@@ -1,7 +1,7 @@
 """Smoke tests: every script in diagrams/ and scripts/ runs a short job and exits 0.
 
 The scripts are found by glob, so a new one is tested from the day it lands: a diagram gets
-the common short run (``--duration 0.3``), a model generator ``scripts/make_*_model*.py``
+the common short run (``--duration 0.3``), a model generator ``scripts/make_*model*.py``
 gets ``--check``, and any other script must have an entry in SHORT_RUNS or its test fails
 and says so. Each run is a subprocess of the test's own (venv) Python, in an empty working
 folder, as a user would start it. The short runs start together, two at a time (pytest
@@ -136,7 +136,7 @@ def short_run(script: str) -> ShortRun | None:
         return SHORT_RUNS[script]
     if script.startswith("diagrams/"):
         return DIAGRAM_RUN
-    if fnmatch(script, "scripts/make_*_model*.py"):
+    if fnmatch(script, "scripts/make_*model*.py"):
         return MODEL_GENERATOR_RUN
     return None
 
@@ -185,7 +185,7 @@ def test_the_glob_finds_the_scripts():
         "diagrams/contact_logo.py",
         "diagrams/knee_flexion.py",
         "diagrams/station_demo.py",
-        "scripts/make_rx90b_model.py",
+        "scripts/make_models.py",
     ):
         assert script in SCRIPTS
 

@@ -4,18 +4,21 @@ The paper's multi-force experiment (Wilhelm et al. 2019, "Multi-force control wi
 prioritization", Fig. 5) flexes an additive-manufactured, ORIGINAL-SIZE human knee replica:
 the femur is rigidly attached to the robot's tip, the tibia is fixed, and ropes mimic the
 cruciate and collateral ligaments. The paper gives no dimensions, so this module defines the
-replica from a few documented anatomical parameters (pure numpy, no Drake), and
-``scripts/make_knee_models.py`` renders it to ``models/knee/``:
+replica from a few documented anatomical parameters (pure numpy, no Drake);
+``scripts/make_models.py`` renders it to ``models/knee/`` (``scripts/modelgen/knee.py``) and
+``ns_drake.geometry.knee_condyles`` gives the condyles' contact in closed form:
 
-- ``KneeFemurParams`` / ``femur_sdf``: a mounting disc, a visual shaft and metaphysis, and two
-  compliant-hydroelastic ellipsoidal condyles (the only collision geometry of the femur).
-- ``KneeTibiaParams`` / ``knee_plateau_height`` / ``knee_plateau_mesh`` / ``tibia_sdf``: a
-  rigid tibial plateau (concave medial dish, flatter lateral compartment, intercondylar
-  eminence, rolled-down edges) closed into a watertight mesh, and a visual tibial shaft.
+- ``KneeFemurParams`` / ``condyle_centers``: a mounting disc, a visual shaft and metaphysis,
+  and two compliant-hydroelastic ellipsoidal condyles (the only collision geometry of the
+  femur).
+- ``KneeTibiaParams`` / ``plateau_contact_level`` / ``knee_plateau_height``: a rigid tibial
+  plateau (concave medial dish, flatter lateral compartment, intercondylar eminence,
+  rolled-down edges) and a visual tibial shaft.
 - ``LIGAMENT_INSERTIONS`` / ``ligament_lengths`` / ``ligament_reference_lengths``: ACL, PCL,
   MCL and LCL insertion points at approximate anatomical positions.
-- ``flexion_rotation`` / ``FLEXION_AXIS_IN_KNEE_FRAME`` / ``femur_pose_in_tibia``: the flexion
-  convention that the station, the controller and the tests share.
+- ``flexion_rotation`` / ``FLEXION_AXIS_IN_KNEE_FRAME`` / ``femur_pose_in_tibia`` /
+  ``knee_center_in_femur``: the flexion convention that the station, the controller and the
+  tests share.
 
 Frames (the interface the rest of ns_drake relies on; right knee):
 
@@ -30,29 +33,6 @@ Frames (the interface the rest of ns_drake relies on; right knee):
 - Flexion rotates the femur about the flexion axis through the origin. Positive flexion moves
   the femur's shaft (its proximal end) POSTERIOR (-x) relative to the fixed tibia, which for
   these axes is a right-handed rotation about -y: ``FLEXION_AXIS_IN_KNEE_FRAME = (0, -1, 0)``.
-
-Contact. The condyle centres lie on the flexion axis, so flexing slides/rolls each condyle on
-the plateau; their sagittal profile is slightly elliptical (anterior-posterior semi-axis a
-larger than the proximal-distal one c), so the distal extent grows with flexion as
-h(theta) = sqrt(a^2 sin^2 theta + c^2 cos^2 theta) (+0.13 mm at 11.5 deg, +2.3 mm at 60 deg)
-and the contact point moves posterior (like femoral roll-back): a non-linear coupling between
-the flexion task and the compression force that the controller has to absorb.
-
-Contact stiffness. Drake's pressure field in a compliant ellipsoid S = diag(a, b, c) is
-p = E (1 - |S^-1 x|). Cut by a rigid plane at depth delta along a direction in which the
-ellipsoid's support distance is h, it gives (affine map of the sphere result)
-
-    F(delta) = pi E a b c delta^2 (1 - 2 delta / (3 h)) / h^3,
-
-i.e. F ~ pi E delta^2 per condyle for a sphere, (a b / c^2) pi E delta^2 at 0 deg flexion;
-with both condyles loaded, k = dF/ddelta ~ 2 F / delta. The default modulus makes the closed
-form give the paper's c = 250 kN/m at 20 N total (``modulus_for_knee_stiffness``); the
-values measured in Drake are listed at ``KneeFemurParams.hydroelastic_modulus``.
-
-Drake details the SDF relies on (drake 1.51.1): a rigid geometry carries no
-``drake:hydroelastic_modulus``; SAP sums both geometries' ``relaxation_time`` (each 0.1 s if
-unset), so the rigid plateau states 0; SAP ignores ``hunt_crossley_dissipation`` and Lagged
-ignores ``relaxation_time``, so both are given.
 """
 
 from __future__ import annotations
@@ -62,21 +42,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ns_drake.geometry.contact import (
-    _SDF_HEADER,
-    PACKAGE_NAME,
-    _fmt,
-    _inertial,
-    _invert_monotonic,
-    _material,
-    _proximity_block,
-    _smoothstep5,
-    _vec,
-    heightfield_mesh,
-)
+from ns_drake.geometry.common import edge_rise, gauss, smoothstep5
 
 __all__ = [
-    "PACKAGE_SUBDIR",
     "PAPER_STIFFNESS_N_PER_M",
     "NOMINAL_LOAD_N",
     "FLEXION_AXIS_IN_KNEE_FRAME",
@@ -87,30 +55,14 @@ __all__ = [
     "flexion_rotation",
     "knee_center_in_femur",
     "femur_pose_in_tibia",
+    "condyle_centers",
     "plateau_contact_level",
     "knee_plateau_height",
-    "knee_plateau_grid",
-    "knee_plateau_mesh",
-    "femur_sdf",
-    "tibia_sdf",
-    "femur_mass_properties",
-    "tibia_mass_properties",
-    "condyle_centers",
-    "condyle_support_height",
-    "condyle_lowest_points",
-    "condyle_force",
-    "knee_compression_force",
-    "knee_compression_depth",
-    "knee_compression_stiffness",
-    "modulus_for_knee_stiffness",
     "ligament_lengths",
     "ligament_reference_lengths",
 ]
 
 Vec3 = tuple[float, float, float]
-
-# Folder of the generated knee models inside the ns_drake_models package (models/knee/).
-PACKAGE_SUBDIR = "knee"
 
 # The paper's PT2 stiffness c of the multi-force experiment (Table 2) [N/m]: the environment
 # stiffness the controller is tuned for, so the replica's compression stiffness is designed
@@ -366,7 +318,7 @@ def femur_pose_in_tibia(theta_rad: float = 0.0, params: KneeParams | None = None
     return X_KC @ np.linalg.inv(X_FC)
 
 
-# --- condyles: closed-form contact ------------------------------------------------------------
+# --- condyles --------------------------------------------------------------------------------
 
 
 def condyle_centers(params: KneeParams | None = None) -> dict[str, np.ndarray]:
@@ -376,105 +328,6 @@ def condyle_centers(params: KneeParams | None = None) -> dict[str, np.ndarray]:
         "medial": np.array([f.condyle_center_x, f.condyle_half_spacing, f.condyle_center_z]),
         "lateral": np.array([f.condyle_center_x, -f.condyle_half_spacing, f.condyle_center_z]),
     }
-
-
-def _down_in_condyle(theta_rad: float) -> np.ndarray:
-    """K's -z (the plateau's inward normal direction) expressed in the femur's condyle axes."""
-    return flexion_rotation(theta_rad).T @ np.array([0.0, 0.0, -1.0])
-
-
-def condyle_support_height(theta_rad: float, params: KneeParams | None = None) -> float:
-    """Distal extent h [m] of a condyle below its centre at a flexion angle (exact ellipsoid).
-
-    h = |S R^T z| = sqrt(a^2 sin^2 theta + c^2 cos^2 theta) for flexion about the y axis.
-    """
-    S = np.diag((params or KneeParams()).femur.condyle_semi_axes)
-    return float(np.linalg.norm(S @ _down_in_condyle(theta_rad)))
-
-
-def condyle_lowest_points(
-    theta_rad: float, params: KneeParams | None = None
-) -> dict[str, np.ndarray]:
-    """Lowest point [m] of each exact condyle in K at a flexion angle (reference pose).
-
-    On an ellipsoid the point extreme along n is S^2 n / |S n| from the centre.
-    """
-    p = params or KneeParams()
-    S = np.diag(p.femur.condyle_semi_axes)
-    n = _down_in_condyle(theta_rad)
-    tip_C = S @ S @ n / np.linalg.norm(S @ n)
-    R = flexion_rotation(theta_rad)
-    return {side: R @ (centre + tip_C) for side, centre in condyle_centers(p).items()}
-
-
-def condyle_force(depth, theta_rad: float, modulus: float, params: KneeParams | None = None):
-    """Normal force [N] of one compliant condyle cut by a rigid plane ``depth`` deep.
-
-    Exact for Drake's ellipsoid pressure field (module docstring): the plane normal is K's z
-    and the condyle is flexed by ``theta_rad``; 0 for depth <= 0.
-    """
-    p = params or KneeParams()
-    a, b, c = p.femur.condyle_semi_axes
-    h = condyle_support_height(theta_rad, p)
-    d = np.clip(np.asarray(depth, dtype=float), 0.0, h)
-    return math.pi * modulus * a * b * c * d * d * (1.0 - 2.0 * d / (3.0 * h)) / h**3
-
-
-def _modulus(params: KneeParams, modulus: float | None) -> float:
-    return params.femur.hydroelastic_modulus if modulus is None else modulus
-
-
-def knee_compression_force(
-    depth, theta_rad: float = 0.0, params: KneeParams | None = None, modulus=None
-):
-    """Total force [N] of both condyles, each ``depth`` into a plane (the design model)."""
-    p = params or KneeParams()
-    return 2.0 * condyle_force(depth, theta_rad, _modulus(p, modulus), p)
-
-
-def knee_compression_depth(
-    force: float, theta_rad: float = 0.0, params: KneeParams | None = None, modulus=None
-) -> float:
-    """Depth [m] at which both condyles together carry ``force`` (closed form)."""
-    p = params or KneeParams()
-    e = _modulus(p, modulus)
-    h = condyle_support_height(theta_rad, p)
-    return _invert_monotonic(lambda d: knee_compression_force(d, theta_rad, p, e), force, h)
-
-
-def knee_compression_stiffness(
-    force: float, theta_rad: float = 0.0, params: KneeParams | None = None, modulus=None
-) -> float:
-    """dF/ddepth [N/m] of both condyles at total force ``force`` (closed form)."""
-    p = params or KneeParams()
-    e = _modulus(p, modulus)
-    d = knee_compression_depth(force, theta_rad, p, e)
-    step = 1e-9  # Central difference step [m], far below the ~0.2 mm depth.
-    f_hi = knee_compression_force(d + step, theta_rad, p, e)
-    f_lo = knee_compression_force(d - step, theta_rad, p, e)
-    return float((f_hi - f_lo) / (2.0 * step))
-
-
-def modulus_for_knee_stiffness(
-    stiffness: float = PAPER_STIFFNESS_N_PER_M,
-    force: float = NOMINAL_LOAD_N,
-    params: KneeParams | None = None,
-    theta_rad: float = 0.0,
-) -> float:
-    """Hydroelastic modulus [Pa] giving ``stiffness`` dF/ddepth at total ``force``.
-
-    At fixed force the stiffness grows monotonically with the modulus (k ~ 2 sqrt(K F) with
-    F = K delta^2, K ~ E), so a bisection on log E converges.
-    """
-    p = params or KneeParams()
-    lo, hi = math.log(1e4), math.log(1e12)
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if knee_compression_stiffness(force, theta_rad, p, math.exp(mid)) < stiffness:
-            lo = mid
-        else:
-            hi = mid
-    return math.exp(0.5 * (lo + hi))
 
 
 # --- tibial plateau ---------------------------------------------------------------------------
@@ -489,10 +342,6 @@ def plateau_contact_level(params: KneeParams | None = None) -> float:
     return p.femur.condyle_center_z - p.femur.condyle_semi_axes[2] + p.tibia.nominal_compression
 
 
-def _gauss(u: np.ndarray) -> np.ndarray:
-    return np.exp(-0.5 * u * u)
-
-
 def knee_plateau_height(x, y, params: KneeParams | None = None) -> np.ndarray:
     """True plateau surface height z(x, y) [m] in K (vectorized, broadcasts).
 
@@ -505,50 +354,23 @@ def knee_plateau_height(x, y, params: KneeParams | None = None) -> np.ndarray:
     y = np.asarray(y, dtype=float)
     u = (x - t.compartment_center_x) / t.dish_sigma_x
     medial = t.medial_dish_depth * (
-        1.0 - _gauss(u) * _gauss((y - t.medial_center_y) / t.dish_sigma_y)
+        1.0 - gauss(u) * gauss((y - t.medial_center_y) / t.dish_sigma_y)
     )
     lateral = t.lateral_dish_depth * (
-        1.0 - _gauss(u) * _gauss((y - t.lateral_center_y) / t.dish_sigma_y)
+        1.0 - gauss(u) * gauss((y - t.lateral_center_y) / t.dish_sigma_y)
     )
     mid_y = 0.5 * (t.medial_center_y + t.lateral_center_y)
     hb = t.compartment_blend_half_width
-    w_medial = _smoothstep5((y - mid_y + hb) / (2.0 * hb))
+    w_medial = smoothstep5((y - mid_y + hb) / (2.0 * hb))
     compartments = w_medial * medial + (1.0 - w_medial) * lateral
     # 1 - smoothstep(|y| / w) is C2 at the midline (its expansion starts with |y|^3).
     eminence = (
         t.eminence_height
-        * (1.0 - _smoothstep5(np.abs(y - mid_y) / t.eminence_half_width))
-        * _gauss((x - t.eminence_center_x) / t.eminence_sigma_x)
+        * (1.0 - smoothstep5(np.abs(y - mid_y) / t.eminence_half_width))
+        * gauss((x - t.eminence_center_x) / t.eminence_sigma_x)
     )
-    rw = t.edge_roll_width
-    sx = _smoothstep5((np.abs(x) - (0.5 * t.length_x - rw)) / rw)
-    sy = _smoothstep5((np.abs(y) - (0.5 * t.width_y - rw)) / rw)
-    # 1 - (1 - sx)(1 - sy) is smooth across the corner diagonals (a max() would crease).
-    roll = t.edge_drop * (1.0 - (1.0 - sx) * (1.0 - sy))
+    roll = t.edge_drop * edge_rise(x, y, t.length_x, t.width_y, t.edge_roll_width)
     return plateau_contact_level(p) + compartments + eminence - roll
-
-
-def knee_plateau_grid(params: KneeParams | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Grid coordinates (xs, ys) [m] of the plateau mesh's top vertices."""
-    t = (params or KneeParams()).tibia
-    nx = round(t.length_x / t.grid_step) + 1
-    ny = round(t.width_y / t.grid_step) + 1
-    xs = np.linspace(-0.5 * t.length_x, 0.5 * t.length_x, nx)
-    ys = np.linspace(-0.5 * t.width_y, 0.5 * t.width_y, ny)
-    return xs, ys
-
-
-def knee_plateau_mesh(params: KneeParams | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Closed, outward-oriented triangle mesh of the plateau slab: (vertices, faces) in K.
-
-    The heightfield top on the grid, vertical sides down to a flat bottom
-    ``plateau_thickness`` below the contact level (ns_drake.geometry.heightfield_mesh).
-    """
-    p = params or KneeParams()
-    xs, ys = knee_plateau_grid(p)
-    X, Y = np.meshgrid(xs, ys, indexing="ij")
-    z_bottom = plateau_contact_level(p) - p.tibia.plateau_thickness
-    return heightfield_mesh(xs, ys, knee_plateau_height(X, Y, p), z_bottom)
 
 
 # --- ligaments --------------------------------------------------------------------------------
@@ -569,232 +391,3 @@ def ligament_lengths(theta_rad: float, params: KneeParams | None = None) -> dict
 def ligament_reference_lengths(params: KneeParams | None = None) -> dict[str, float]:
     """Length [m] of each ligament at 0 deg flexion, where knee_center coincides with K."""
     return ligament_lengths(0.0, params)
-
-
-# --- mass properties --------------------------------------------------------------------------
-
-
-def _cylinder_z(radius: float, length: float, centre) -> tuple[float, np.ndarray, np.ndarray]:
-    """(volume, centre, inertia per unit mass about the centre) of a z-aligned cylinder."""
-    i_t = (3.0 * radius**2 + length**2) / 12.0
-    return (
-        math.pi * radius**2 * length,
-        np.asarray(centre, float),
-        np.diag([i_t, i_t, 0.5 * radius**2]),
-    )
-
-
-def _ellipsoid(semi_axes, centre) -> tuple[float, np.ndarray, np.ndarray]:
-    a, b, c = semi_axes
-    unit = np.diag([b * b + c * c, a * a + c * c, a * a + b * b]) / 5.0
-    return 4.0 / 3.0 * math.pi * a * b * c, np.asarray(centre, float), unit
-
-
-def _box(size, centre) -> tuple[float, np.ndarray, np.ndarray]:
-    lx, ly, lz = size
-    unit = np.diag([ly**2 + lz**2, lx**2 + lz**2, lx**2 + ly**2]) / 12.0
-    return lx * ly * lz, np.asarray(centre, float), unit
-
-
-def _composite(parts, mass: float) -> tuple[float, np.ndarray, np.ndarray]:
-    """Mass, COM and inertia about the COM of primitives of equal density and total ``mass``."""
-    volume = sum(v for v, _, _ in parts)
-    masses = [mass * v / volume for v, _, _ in parts]
-    com = sum(m * ctr for m, (_, ctr, _) in zip(masses, parts, strict=True)) / mass
-    inertia = np.zeros((3, 3))
-    for m, (_, ctr, unit) in zip(masses, parts, strict=True):
-        r = ctr - com
-        inertia += m * unit + m * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
-    return mass, com, inertia
-
-
-def _femur_layout(p: KneeParams) -> dict[str, tuple[float, float]]:
-    """Body-frame z extent (start, end) [m] of the femur's mount and shaft visuals."""
-    f = p.femur
-    shaft_end = f.knee_center_distance - f.metaphysis_center_height
-    return {"mount": (0.0, f.mount_thickness), "shaft": (f.mount_thickness, shaft_end)}
-
-
-def _knee_to_body(p: KneeParams, point_C) -> np.ndarray:
-    """A point given in the femur's knee_center frame, in the femur body frame."""
-    X_FC = knee_center_in_femur(p)
-    return X_FC[:3, :3] @ np.asarray(point_C, float) + X_FC[:3, 3]
-
-
-def femur_mass_properties(params: KneeParams | None = None):
-    """Mass, COM (femur body frame) and inertia about the COM of the femur replica.
-
-    Uniform density over mount disc, shaft, metaphysis and condyles, scaled to the mass.
-    Returns (mass, p_FoFcm (3,), I_Fcm_F (3, 3)).
-    """
-    p = params or KneeParams()
-    f = p.femur
-    parts = [
-        _cylinder_z(radius, z1 - z0, [0.0, 0.0, 0.5 * (z0 + z1)])
-        for radius, (z0, z1) in zip(
-            (f.mount_radius, f.shaft_radius), _femur_layout(p).values(), strict=True
-        )
-    ]
-    # The ellipsoids are axis-aligned in both frames (the half turn about x only flips signs).
-    parts.append(
-        _ellipsoid(f.metaphysis_semi_axes, _knee_to_body(p, [0, 0, f.metaphysis_center_height]))
-    )
-    for centre in condyle_centers(p).values():
-        parts.append(_ellipsoid(f.condyle_semi_axes, _knee_to_body(p, centre)))
-    return _composite(parts, f.mass)
-
-
-def _tibia_layout(p: KneeParams) -> dict[str, tuple[float, float]]:
-    """K-frame z extent (bottom, top) [m] of the plateau slab and the shaft."""
-    slab_bottom = plateau_contact_level(p) - p.tibia.plateau_thickness
-    return {
-        "slab": (slab_bottom, plateau_contact_level(p)),
-        "shaft": (slab_bottom - p.tibia.shaft_length, slab_bottom),
-    }
-
-
-def tibia_mass_properties(params: KneeParams | None = None):
-    """Mass, COM and inertia about the COM (tibia frame): slab box + shaft, uniform density."""
-    p = params or KneeParams()
-    t = p.tibia
-    (s0, s1), (h0, h1) = _tibia_layout(p).values()
-    parts = [
-        _box((t.length_x, t.width_y, s1 - s0), [0.0, 0.0, 0.5 * (s0 + s1)]),
-        _cylinder_z(t.shaft_radius, h1 - h0, [0.0, 0.0, 0.5 * (h0 + h1)]),
-    ]
-    return _composite(parts, t.mass)
-
-
-# --- SDFormat ---------------------------------------------------------------------------------
-
-
-def _cylinder_visual(ind: str, name: str, radius: float, z0: float, z1: float, rgba) -> str:
-    return (
-        f'{ind}<visual name="{name}">\n'
-        f"{ind}  <pose>0 0 {_fmt(0.5 * (z0 + z1))} 0 0 0</pose>\n"
-        f"{ind}  <geometry><cylinder><radius>{_fmt(radius)}</radius>"
-        f"<length>{_fmt(z1 - z0)}</length></cylinder></geometry>\n"
-        f"{_material(ind + '  ', rgba)}"
-        f"{ind}</visual>\n"
-    )
-
-
-def _ellipsoid_geometry(semi_axes) -> str:
-    return f"<geometry><ellipsoid><radii>{_vec(semi_axes)}</radii></ellipsoid></geometry>"
-
-
-def femur_sdf(params: KneeParams | None = None) -> str:
-    """SDFormat text of the femur replica (one body, primitives only, no external files)."""
-    p = params or KneeParams()
-    f = p.femur
-    mass, com, inertia = femur_mass_properties(p)
-    ind = "      "
-    body = f.body_name
-    out = [
-        _SDF_HEADER,
-        "  <!-- Generated by scripts/make_knee_models.py from\n"
-        "       ns_drake.knee_geometry.KneeFemurParams; do not edit. -->\n",
-        f'  <model name="{f.model_name}">\n',
-        f'    <link name="{body}">\n',
-        "      <!-- Frame origin: mounting face on the robot flange; +z along the femoral\n"
-        "           shaft away from the robot, towards the knee; x anterior, y lateral\n"
-        "           (right knee). Uniform density; COM at\n"
-        f"           ({_vec(com)}) m. -->\n",
-        _inertial(ind, mass, com, inertia),
-    ]
-    layout = _femur_layout(p)
-    out.append(_cylinder_visual(ind, "mount_visual", f.mount_radius, *layout["mount"], f.rgba))
-    out.append(_cylinder_visual(ind, "shaft_visual", f.shaft_radius, *layout["shaft"], f.rgba))
-    meta = _knee_to_body(p, [0.0, 0.0, f.metaphysis_center_height])
-    out += [
-        f'{ind}<visual name="metaphysis_visual">\n',
-        f"{ind}  <pose>{_vec(meta)} 0 0 0</pose>\n",
-        f"{ind}  {_ellipsoid_geometry(f.metaphysis_semi_axes)}\n",
-        _material(ind + "  ", f.rgba),
-        f"{ind}</visual>\n",
-    ]
-    # The condyles are axis-aligned ellipsoids, symmetric under the half turn between the
-    # body and knee frames, so their poses need no rotation.
-    for side, centre_C in condyle_centers(p).items():
-        pose = f"<pose>{_vec(_knee_to_body(p, centre_C))} 0 0 0</pose>"
-        geometry = _ellipsoid_geometry(f.condyle_semi_axes)
-        out += [
-            f'{ind}<visual name="{side}_condyle_visual">\n',
-            f"{ind}  {pose}\n",
-            f"{ind}  {geometry}\n",
-            _material(ind + "  ", f.rgba),
-            f"{ind}</visual>\n",
-            f'{ind}<collision name="{side}_condyle">\n',
-            f"{ind}  {pose}\n",
-            f"{ind}  {geometry}\n",
-            _proximity_block(
-                ind + "  ",
-                compliant=True,
-                modulus=f.hydroelastic_modulus,
-                resolution_hint=f.mesh_resolution_hint,
-                hunt_crossley=f.hunt_crossley_dissipation,
-                relaxation_time=f.relaxation_time,
-                mu_dynamic=f.mu_dynamic,
-                mu_static=f.mu_static,
-            ),
-            f"{ind}</collision>\n",
-        ]
-    out += [
-        "    </link>\n",
-        "    <!-- Knee centre: on the flexion axis midway between the condyles; axes\n"
-        "         anatomical (x anterior, y medial, z proximal), a half turn about x from the\n"
-        "         body frame. Coincides with the tibia's body frame at 0 deg flexion. -->\n",
-        f'    <frame name="knee_center" attached_to="{body}">\n',
-        f'      <pose degrees="true">0 0 {_fmt(f.knee_center_distance)} 180 0 0</pose>\n',
-        "    </frame>\n",
-        "    <!-- The controller's tool frame: identical to knee_center. -->\n",
-        '    <frame name="tcp" attached_to="knee_center">\n',
-        "      <pose>0 0 0 0 0 0</pose>\n",
-        "    </frame>\n",
-        "  </model>\n",
-        "</sdf>\n",
-    ]
-    return "".join(out)
-
-
-def tibia_sdf(params: KneeParams | None = None) -> str:
-    """SDFormat text of the tibia; the plateau mesh is referenced through the models package."""
-    p = params or KneeParams()
-    t = p.tibia
-    mass, com, inertia = tibia_mass_properties(p)
-    uri = f"package://{PACKAGE_NAME}/{PACKAGE_SUBDIR}/{t.mesh_file}"
-    geometry = f"<geometry><mesh><uri>{uri}</uri></mesh></geometry>"
-    ind = "      "
-    shaft_z0, shaft_z1 = _tibia_layout(p)["shaft"]
-    return "".join(
-        [
-            _SDF_HEADER,
-            "  <!-- Generated by scripts/make_knee_models.py from\n"
-            "       ns_drake.knee_geometry.KneeTibiaParams; do not edit. -->\n",
-            f'  <model name="{t.model_name}">\n',
-            f'    <link name="{t.body_name}">\n',
-            "      <!-- Body frame = knee frame: origin on the flexion axis midway between the\n"
-            "           condyles at 0 deg flexion; x anterior, y medial, z proximal (right\n"
-            "           knee). The plateau lies below the origin. Weld this body to the world.\n"
-            "      -->\n",
-            _inertial(ind, mass, com, inertia),
-            f'{ind}<visual name="plateau_visual">\n',
-            f"{ind}  {geometry}\n",
-            _material(ind + "  ", t.rgba),
-            f"{ind}</visual>\n",
-            f'{ind}<collision name="plateau">\n',
-            f"{ind}  {geometry}\n",
-            _proximity_block(
-                ind + "  ",
-                compliant=False,
-                relaxation_time=t.relaxation_time,
-                mu_dynamic=t.mu_dynamic,
-                mu_static=t.mu_static,
-            ),
-            f"{ind}</collision>\n",
-            _cylinder_visual(ind, "shaft_visual", t.shaft_radius, shaft_z0, shaft_z1, t.rgba),
-            "    </link>\n",
-            "  </model>\n",
-            "</sdf>\n",
-        ]
-    )

@@ -1,0 +1,119 @@
+"""The contact experiment's models: femur replica and tibia plateau, into models/contact/.
+
+The geometry is defined once, in ``ns_drake.geometry.contact`` (documented parameters, pure
+numpy); this module only renders it to the files that Drake's parser and Meshcat load: the
+femur as primitives (two compliant-hydroelastic ellipsoidal condyles, visual mount and shaft,
+a ``tcp`` frame), the plateau as a closed heightfield mesh (rigid hydroelastic).
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+import numpy as np
+
+from modelgen import sdf
+from modelgen.mesh import heightfield_slab, mesh_to_obj
+from modelgen.solids import composite, cylinder_z, ellipsoid
+from ns_drake.geometry.contact import FemurReplicaParams, PlateauParams, plateau_height
+
+__all__ = [
+    "SUBDIR",
+    "plateau_mesh",
+    "femur_mass_properties",
+    "femur_replica_sdf",
+    "tibia_plateau_sdf",
+    "render",
+]
+
+# Folder of the generated contact models inside the models package.
+SUBDIR = "contact"
+_FEMUR_SOURCE = "ns_drake.geometry.contact.FemurReplicaParams"
+_PLATEAU_SOURCE = "ns_drake.geometry.contact.PlateauParams"
+
+
+def plateau_mesh(params: PlateauParams | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Closed, outward-oriented triangle mesh of the plateau: (vertices (N, 3), faces (M, 3)).
+
+    Heightfield top on the ``grid_step`` grid, vertical side walls down to a flat bottom
+    ``bottom_depth`` below the frame origin (see ``mesh.heightfield_mesh``).
+    """
+    p = params or PlateauParams()
+    height = partial(plateau_height, params=p)
+    return heightfield_slab(height, p.length_x, p.width_y, p.grid_step, -p.bottom_depth)
+
+
+def femur_mass_properties(params: FemurReplicaParams | None = None):
+    """Mass, COM and rotational inertia about the COM (femur frame) of the replica.
+
+    Uniform density over the mounting disc, shaft cylinder and two solid ellipsoids, scaled to
+    the given total mass. Returns (mass, p_FoFcm (3,), I_Fcm_F (3, 3)).
+    """
+    p = params or FemurReplicaParams()
+    parts = [
+        cylinder_z(radius, length, [0.0, 0.0, 0.5 * length])
+        for radius, length in (
+            (p.mount_radius, p.mount_thickness),
+            (p.shaft_radius, p.shaft_length),
+        )
+    ]
+    parts += [ellipsoid(p.condyle_semi_axes, c) for c in (p.medial_center, p.lateral_center)]
+    return composite(parts, p.mass)
+
+
+def femur_replica_sdf(params: FemurReplicaParams | None = None) -> str:
+    """SDFormat text of the femur replica (one link, primitives only, no external files)."""
+    p = params or FemurReplicaParams()
+    mass, com, inertia = femur_mass_properties(p)
+    parts = [
+        "      <!-- Frame origin: mounting face on the flange; +z along the tool axis, away\n"
+        "           from the robot; +y towards the medial condyle. Uniform density;\n"
+        f"           COM at z = {sdf.fmt(com[2])} m, y = {sdf.fmt(com[1])} m. -->\n",
+        sdf.inertial(mass, com, inertia),
+        sdf.cylinder_visual("mount_visual", p.mount_radius, 0.0, p.mount_thickness, p.rgba),
+        sdf.cylinder_visual("shaft_visual", p.shaft_radius, 0.0, p.shaft_length, p.rgba),
+        sdf.compliant_ellipsoid("medial", p.medial_center, p),
+        sdf.compliant_ellipsoid("lateral", p.lateral_center, p),
+    ]
+    frames = (
+        "    <!-- Tool centre point: midpoint of the condyles' distal-most points. -->\n"
+        f'    <frame name="tcp" attached_to="{p.model_name}">\n'
+        f"      <pose>{sdf.vec(p.tcp)} 0 0 0</pose>\n"
+        "    </frame>\n"
+    )
+    return sdf.sdf_model(_FEMUR_SOURCE, p.model_name, p.model_name, parts, frames)
+
+
+def tibia_plateau_sdf(params: PlateauParams | None = None) -> str:
+    """SDFormat text of the plateau; the mesh is referenced through the models package."""
+    p = params or PlateauParams()
+    # Box inertia of the footprint and mean thickness (the body is welded; completeness only).
+    lx, ly, lz = p.length_x, p.width_y, p.bottom_depth
+    inertia = np.diag([ly**2 + lz**2, lx**2 + lz**2, lx**2 + ly**2]) * p.mass / 12.0
+    com = (0.0, 0.0, -0.5 * p.bottom_depth)
+    parts = [
+        "      <!-- Frame origin at the mean compartment depth; z up, x anterior-posterior,\n"
+        "           y medial-lateral (+y medial). Weld this link to the world. -->\n",
+        sdf.inertial(p.mass, com, inertia),
+        sdf.rigid_mesh("surface", sdf.package_uri(SUBDIR, p.mesh_file), p),
+    ]
+    return sdf.sdf_model(_PLATEAU_SOURCE, p.model_name, p.model_name, parts)
+
+
+def render(
+    femur: FemurReplicaParams | None = None, plateau: PlateauParams | None = None
+) -> dict[str, str]:
+    """Path below models/ -> text of every generated contact file."""
+    femur = femur or FemurReplicaParams()
+    plateau = plateau or PlateauParams()
+    vertices, faces = plateau_mesh(plateau)
+    header = (
+        "Tibia plateau of the contact experiment (closed, outward-oriented, metres).\n"
+        f"Generated by scripts/make_models.py from {_PLATEAU_SOURCE}; do not edit.\n"
+        f"{len(vertices)} vertices, {len(faces)} triangles."
+    )
+    return {
+        f"{SUBDIR}/femur_replica.sdf": femur_replica_sdf(femur),
+        f"{SUBDIR}/tibia_plateau.sdf": tibia_plateau_sdf(plateau),
+        f"{SUBDIR}/{plateau.mesh_file}": mesh_to_obj(vertices, faces, header),
+    }
