@@ -41,7 +41,6 @@ from pydrake.multibody.plant import (
     CoulombFriction,
     ExternallyAppliedSpatialForceMultiplexer,
     MultibodyPlant,
-    MultibodyPlantConfig,
 )
 from pydrake.multibody.tree import (
     FixedOffsetFrame,
@@ -125,12 +124,8 @@ class Station(Diagram):
         super().__init__()
         self.scenario = scenario
         builder = DiagramBuilder()
-        config = MultibodyPlantConfig(
-            time_step=scenario.plant.time_step,
-            discrete_contact_approximation=scenario.plant.discrete_contact_approximation,
-            contact_model=scenario.plant.contact_model,
-        )
-        plant, scene_graph = AddMultibodyPlant(config, builder)
+        # scenario.plant is Drake's MultibodyPlantConfig (ns_drake.config.schema).
+        plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
         self.plant: MultibodyPlant = plant
         self.scene_graph: SceneGraph = scene_graph
         parser = make_parser(plant)

@@ -1,6 +1,7 @@
 # Named ns_drake scenarios. Each top-level key is a scenario; `.common` blocks are shared
 # through YAML anchors and are not scenarios themselves. Every key is documented in
-# ns_drake/scenario.py (types, units, allowed ranges).
+# ns_drake/config/schema.py (types, units, allowed ranges); `plant:` is Drake's
+# MultibodyPlantConfig and `simulator:` Drake's SimulatorConfig.
 
 .common: &common
   seed: 0
@@ -135,12 +136,14 @@ knee_flexion:
       femur_insertion_m: [-0.003, -0.040, 0.001]
       tibia_insertion_m: [-0.012, -0.043, -0.058]
 
-# Knee laxity tests (issue #10, ns_drake/laxity.py, diagrams/knee_laxity.py): at each
-# flexion angle, flexion held by position control, a force ramp 0 -> task.force_max_n -> 0
-# along one anatomical axis, the other shear axis held at 0 N and the compression axis at
-# a preload of task.force_min_n (the pure zero version: task.force_min_n=0).
-# task.pause_s = settling hold at each angle, task.lead_in_s = hold at 0 deg at the start,
-# task.flexion_rate_deg_s = peak rate of the flexion moves between the angles.
+# Knee laxity tests (issue #10, ns_drake/experiments/laxity.py, diagrams/knee_laxity.py):
+# at each flexion angle (laxity.angles_deg), flexion held by position control, a force
+# ramp 0 -> laxity.load_n -> 0 along one anatomical axis, the other shear axis held at 0 N
+# and the compression axis at a preload of laxity.preload_n (the pure zero version:
+# laxity.preload_n=0). laxity.settle_s = settling hold at each angle, laxity.lead_in_s =
+# hold at 0 deg at the start, laxity.flexion_rate_deg_s = peak rate of the flexion moves.
+# The task.* values below are the same numbers, read by the protocol until it moves to
+# the laxity section (task.force_max_n = load, force_min_n = preload, pause_s = settle).
 # Ligaments: Lenhart 2015 stiffness per unit strain, reference strains at 0 deg: ACL and
 # collaterals taut, PCL slack in extension.
 .laxity_acl: &laxity_acl
@@ -191,6 +194,19 @@ knee_laxity: &knee_laxity
     force_max_n: 100.0
     flexion_rate_deg_s: 10.0
     approach_gap_m: 0.0
+  laxity:
+    axis: anterior
+    angles_deg: [0.0, 30.0, 60.0]
+    load_n: 100.0
+    preload_n: 20.0
+    ramp_s: 4.0
+    hold_s: 0.5
+    settle_s: 1.5
+    lead_in_s: 1.5
+    flexion_rate_deg_s: 10.0
+    tail_s: 0.2
+    translation_limit_mm: 15.0
+    excursion_limit_mm: null  # null = the test axis's own limit (laxity.AXES)
   safety:
     max_force_n: 250.0
     max_force_axis_n: 200.0
