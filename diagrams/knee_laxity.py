@@ -1,48 +1,59 @@
 """Knee laxity tests (issue #10): drawer, shift and compression at set flexion angles.
 
-At each flexion angle (default 0, 30, 60 deg) the RX90B holds the flexion by position
-control and ramps a load 0 -> 100 N -> 0 along one anatomical axis of the tibia
-(anterior drawer, posterior drawer, medial / lateral shift, compression), holding the
-other shear component at 0 N and a 20 N compressive preload by null-space force control
-(ns_drake.laxity). It records the tibio-femoral translation against the load (the
-laxity curve) and the constraint forces, for the intact knee (scenario ``knee_laxity``)
-and the ACL-deficient one (``knee_laxity_acl_deficient``). One simulation per knee and
-test axis; ``--jobs`` runs them in parallel worker processes.
+At each flexion angle (``laxity.angles_deg``, default 0, 30, 60 deg) the RX90B holds the
+flexion by position control and ramps a load 0 -> ``laxity.load_n`` -> 0 along one
+anatomical axis of the tibia (anterior drawer, posterior drawer, medial / lateral shift,
+compression), holding the other shear component at 0 N and a ``laxity.preload_n``
+compressive preload by null-space force control (ns_drake.experiments.laxity). It records
+the tibio-femoral translation against the load (the laxity curve) and the constraint
+forces, for the intact knee (scenario ``knee_laxity``) and the ACL-deficient one
+(``knee_laxity_acl_deficient``).
+
+One trial of the study runner (ns_drake.studies) per knee and test axis: on an embedded
+Dask LocalCluster of ``--workers`` processes (``--jobs`` is the same flag) or
+``--scheduler``; with ``--meshcat`` or ``--record`` in this process, one after the other.
+Each worker writes its run's folder; ``DIR/results.csv`` lists the finished runs, so a
+re-run with the same settings only redraws (``--fresh`` runs them again).
 
 Writes DIR/metrics.json (``laxity``: one entry per knee, angle and axis; ``status``;
-``acl_deficiency``: anterior translation of both knees at the same load), a
-load-displacement figure per angle (DIR/laxity_<angle>deg.png) and per run
-DIR/<knee>/<axis>/{metrics.json, log.npz, scenario.yaml, timeline.png}.
+``acl_deficiency``: anterior translation of both knees at the same load), DIR/log.npz (the
+laxity signals of every run), a load-displacement figure per angle
+(DIR/laxity_<angle>deg.png) and per run DIR/<knee>/<axis>/{metrics.json, log.npz,
+scenario.yaml, timeline.png}.
 
-The pure zero version (no compressive preload; the robot applies only the test load):
-``--set task.force_min_n=0 --set safety.contact_loss_s=0`` (the safety monitor's contact
+The protocol is the scenario's ``laxity:`` section: ``--set laxity.angles_deg=[0,30]``,
+``--set laxity.ramp_s=4``, ``--set laxity.hold_s=0.5``, ``laxity.load_n``, ... The pure
+zero version (no compressive preload; the robot applies only the test load):
+``--set laxity.preload_n=0 --set safety.contact_loss_s=0`` (the safety monitor's contact
 supervision looks for a force above its threshold, which a zero-force run never has).
 
     python diagrams/knee_laxity.py [--knee intact|acl_deficient|both]
-        [--axes anterior posterior medial lateral compression] [--angles 0 30 60]
-        [--ramp-s 4] [--jobs N] [--out DIR] [--duration S] [--meshcat]
+        [--axes anterior posterior medial lateral compression] [--workers N]
+        [--scheduler tcp://H:P] [--fresh] [--out DIR] [--duration S] [--meshcat]
         [--record FILE.html] [--set key=value ...] [--scenario FILE.yaml]
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import dataclasses
+import functools
 import math
-import multiprocessing
-import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from ns_drake.config.scenario import Scenario
-from ns_drake.experiments import laxity
-from ns_drake.experiments.laxity import AXES, LaxityJob, LaxityProtocol
-from ns_drake.sim import runner
+from ns_drake import sim
+from ns_drake.config.scenario import LaxityConfig, ScenarioError
+from ns_drake.experiments import get_experiment
+from ns_drake.experiments.laxity import AXES, axis_labels, make_laxity_task
+from ns_drake.studies.cli import add_cluster_arguments
+from ns_drake.studies.plots import pyplot, save_figure
+from ns_drake.studies.results import RESULTS_CSV
+from ns_drake.studies.runner import Cluster, RunReport, run_trials
+from ns_drake.studies.runs import load_run, missing_run, run_folder, save_run
+from ns_drake.studies.trials import Trial
 
 KNEES = {"intact": "knee_laxity", "acl_deficient": "knee_laxity_acl_deficient"}
 COLORS = {"intact": "C0", "acl_deficient": "C3"}
@@ -59,84 +70,103 @@ COMBINED_SIGNALS = (
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    runner.add_common_arguments(parser, "knee_laxity")
+    sim.add_common_arguments(parser, "knee_laxity")
     parser.add_argument("--knee", choices=[*KNEES, "both"], default="both")
     parser.add_argument(
         "--axes", nargs="+", choices=list(AXES), default=list(AXES), help="test axes"
     )
-    parser.add_argument(
-        "--angles", nargs="+", type=float, default=[0.0, 30.0, 60.0], help="flexion [deg]"
-    )
-    parser.add_argument("--ramp-s", type=float, default=4.0, help="load ramp duration [s]")
-    parser.add_argument("--hold-s", type=float, default=0.5, help="hold at the peak [s]")
-    parser.add_argument("--jobs", type=int, default=1, help="parallel worker processes")
+    add_cluster_arguments(parser, 1)
+    parser.add_argument("--fresh", action="store_true", help="run finished runs again")
     return parser.parse_args(argv)
 
 
-def make_jobs(args: argparse.Namespace) -> list[LaxityJob]:
-    """One job per knee and test axis; a bad input exits 2 before anything runs."""
+def make_trials(args: argparse.Namespace) -> list[Trial]:
+    """One trial per knee and test axis; a bad input exits 2 before anything runs."""
+    if args.workers is not None and args.workers < 1:
+        sim.exit_with_error(f"--workers {args.workers}: need at least 1")
+    if any(s.partition("=")[0].strip() == "laxity.axis" for s in args.set):
+        sim.exit_with_error("laxity.axis: the test axes are given by --axes")
+    scenario_file = None if args.scenario is None else str(Path(args.scenario).resolve())
     knees = list(KNEES) if args.knee == "both" else [args.knee]
-    jobs = []
+    spec = get_experiment("laxity")
+    trials = []
     for knee in knees:
-        scenario = runner.scenario_from_args(args, KNEES[knee])
-        for axis in args.axes:
-            try:
-                protocol = laxity.protocol_from_scenario(
-                    scenario,
-                    axis,
-                    angles_deg=args.angles,
-                    ramp_s=args.ramp_s,
-                    hold_s=args.hold_s,
-                )
-            except ValueError as e:
-                print(f"error: {e}", file=sys.stderr)
-                raise SystemExit(2) from None
-            jobs.append(LaxityJob(scenario, protocol, {"knee": knee}))
-    if args.jobs < 1:
-        print(f"error: --jobs {args.jobs}: need at least 1", file=sys.stderr)
-        raise SystemExit(2)
-    return jobs
-
-
-def run_all(args: argparse.Namespace, jobs: list[LaxityJob]) -> list[tuple[dict, dict]]:
-    """Runs the jobs here (live Meshcat, a recording, or --jobs 1) or in worker processes."""
-    watched = args.meshcat or args.record is not None
-    if watched or args.jobs == 1 or len(jobs) == 1:
-        results = []
-        for job in jobs:
-            meshcat = runner.make_meshcat(args)
-            record = None
-            if args.record is not None:
-                tag = f"{job.extra['knee']}_{job.protocol.axis}"
-                record = args.record.with_name(f"{args.record.stem}_{tag}{args.record.suffix}")
-            metrics, log, _ = laxity.run_laxity(
-                job.scenario,
-                job.protocol,
-                meshcat=meshcat,
-                record=record,
-                progress=not args.no_progress,
+        for axis in dict.fromkeys(args.axes):
+            trial = Trial(
+                "laxity",
+                params=(("laxity.axis", axis),),
+                seed=None,
+                duration_s=args.duration,
+                sets=tuple(args.set),
+                scenario_name=KNEES[knee],
+                scenario_file=scenario_file,
+                labels=(("knee", knee), ("axis", axis)),
             )
-            metrics.update(job.extra)
-            results.append((metrics, log))
-            report_run(metrics)
-            runner.wait_for_user(meshcat, args)
-        return results
-    # Each worker builds its own diagram from the pickled scenario; "spawn" keeps Drake's
-    # threads and the parent's state out of the children.
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=args.jobs, mp_context=context) as pool:
-        results = list(pool.map(laxity.run_job, jobs))
-    for metrics, _ in results:
-        report_run(metrics)
-    return results
+            try:
+                kind = trial.scenario().controller.kind
+            except ScenarioError as e:
+                sim.exit_with_error(str(e))
+            if spec.controller_kinds and kind not in spec.controller_kinds:
+                allowed = ", ".join(spec.controller_kinds)
+                sim.exit_with_error(f"controller.kind: {kind!r}: the laxity test uses {allowed}")
+            trials.append(trial)
+    return trials
 
 
-def report_run(metrics: dict) -> None:
+def report_run(trial: Trial, row: dict) -> None:
     print(
-        f"{metrics['knee']:>13} {metrics['axis']:>11}: status {metrics['status']}, "
-        f"{metrics['sim_time_s']:.1f} s simulated in {metrics['wall_time_s']:.1f} s",
+        f"{trial.label('knee'):>13} {trial.label('axis'):>11}: status {row['status']}, "
+        f"{_num(row.get('sim_time_s')):.1f} s simulated in {_num(row.get('wall_time_s')):.1f} s",
         flush=True,
     )
+
+
+def _num(value) -> float:
+    """A measure read back from JSON: null (a measure that could not be taken) is NaN."""
+    return math.nan if value is None else float(value)
+
+
+def watched_run(args: argparse.Namespace, trial: Trial) -> dict:
+    """A run in this process with a live Meshcat and/or a recording per run."""
+    meshcat = sim.make_meshcat(args)
+    record = None
+    if args.record is not None:
+        tag = f"{trial.label('knee')}_{trial.label('axis')}"
+        record = args.record.with_name(f"{args.record.stem}_{tag}{args.record.suffix}")
+    metrics = save_run(
+        trial, args.out, meshcat=meshcat, record=record, progress=not args.no_progress
+    )
+    sim.wait_for_user(meshcat, args)
+    return metrics
+
+
+def run_all(args: argparse.Namespace, trials: list[Trial]) -> tuple[RunReport, set[str]]:
+    """Runs what is not finished yet (everything when watched); returns the rows and the
+    ids of the trials that ran now."""
+    watched = args.meshcat or args.record is not None
+    # Workers write the run folders themselves: an absolute path, whatever their cwd.
+    fn = functools.partial(save_run, out=str(args.out.resolve()))
+    if watched:
+        fn = functools.partial(watched_run, args)
+    ran: set[str] = set()
+
+    def on_row(trial: Trial, row: dict) -> None:
+        ran.add(trial.trial_id)
+        report_run(trial, row)
+
+    with Cluster(args.workers, args.scheduler, in_process=watched) as cluster:
+        report = run_trials(
+            trials,
+            args.out / RESULTS_CSV,
+            fn,
+            cluster=cluster,
+            progress=not args.no_progress,
+            retry_errors=True,
+            rerun=lambda t, row: watched or args.fresh or missing_run(args.out, t),
+            on_row=on_row,
+            desc="laxity",
+        )
+    return report, ran
 
 
 def translation_at(entry: dict, load: float) -> float:
@@ -187,35 +217,28 @@ def acl_deficiency(entries: list[dict]) -> list[dict]:
     return out
 
 
-def write_run(out: Path, metrics: dict, log: dict, scenario: Scenario) -> None:
-    runner.write_results(out, metrics, log, scenario)
-    plot_timeline(
-        out / "timeline.png", log, laxity.protocol_from_dict(metrics["protocol"]), metrics
-    )
-
-
-def _jsonable(value: Any) -> Any:
-    """JSON has no NaN: a measure that could not be taken is written as null."""
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
+def protocol_of(metrics: dict) -> LaxityConfig:
+    """The protocol a run's metrics.json records."""
+    return LaxityConfig(**metrics["protocol"])
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    jobs = make_jobs(args)
+    trials = make_trials(args)
+    first = trials[0].scenario()
     start = time.perf_counter()
-    results = run_all(args, jobs)
-    entries, runs = [], []
-    for job, (metrics, log) in zip(jobs, results, strict=True):
-        knee, axis = metrics["knee"], metrics["axis"]
-        write_run(args.out / knee / axis, metrics, log, job.scenario)
+    report, ran = run_all(args, trials)
+    entries, runs, results = [], [], []
+    for trial in trials:
+        knee, axis = trial.label("knee"), trial.label("axis")
+        if missing_run(args.out, trial):  # it raised: an error row, no folder
+            runs.append({"knee": knee, "axis": axis, "status": report.row(trial)["status"]})
+            continue
+        metrics, log = load_run(args.out, trial)
+        results.append((metrics, log))
+        timeline = run_folder(args.out, trial) / "timeline.png"
+        if trial.trial_id in ran or not timeline.exists():
+            plot_timeline(timeline, log, protocol_of(metrics), metrics)
         entries += [{"knee": knee, **e} for e in metrics["laxity"]]
         runs.append(
             {k: metrics[k] for k in ("knee", "axis", "status", "sim_time_s", "wall_time_s")}
@@ -225,13 +248,12 @@ def main(argv: list[str] | None = None) -> int:
         "laxity": entries,
         "acl_deficiency": acl_deficiency(entries),
         "runs": runs,
-        "protocol": {k: v for k, v in asdict(jobs[0].protocol).items() if k != "axis"},
+        "protocol": {k: v for k, v in dataclasses.asdict(first.laxity).items() if k != "axis"},
         "wall_time_s": time.perf_counter() - start,
         "status": "ok"
         if not failed
         else f"{failed[0]['knee']}/{failed[0]['axis']}: {failed[0]['status']}",
     }
-    args.out.mkdir(parents=True, exist_ok=True)
     # DIR/log.npz holds the laxity signals of every run ("<knee>/<axis>/<signal>"); the
     # full logs are in DIR/<knee>/<axis>/log.npz.
     combined = {
@@ -240,10 +262,9 @@ def main(argv: list[str] | None = None) -> int:
         for key in COMBINED_SIGNALS
         if key in log
     }
-    np.savez_compressed(args.out / "log.npz", **combined)
-    text = json.dumps(_jsonable(summary), indent=2, sort_keys=True) + "\n"
-    (args.out / "metrics.json").write_text(text)
-    for angle in args.angles:
+    sim.atomic_write(args.out / "log.npz", lambda f: np.savez_compressed(f, **combined), "wb")
+    sim.write_json(args.out / "metrics.json", summary)
+    for angle in first.laxity.angles_deg:
         plot_angle(args.out, float(angle), results)
     print(format_table(entries))
     for c in summary["acl_deficiency"]:
@@ -264,36 +285,29 @@ def format_table(entries: list[dict]) -> str:
     lines = [head, "-" * len(head)]
     for e in entries:
         lines.append(
-            f"{e['knee']:>13} {e['axis']:>11} {e['flexion_deg']:>5.0f} {e['load_n']:>7.1f} "
-            f"{e['translation_mm']:>9.2f} {e['stiffness_at_load_n_per_mm']:>6.1f} "
-            f"{e['constraint_force_rms_n']:>12.2f} {str(e['limited']):>7}"
+            f"{e['knee']:>13} {e['axis']:>11} {_num(e['flexion_deg']):>5.0f} "
+            f"{_num(e['load_n']):>7.1f} {_num(e['translation_mm']):>9.2f} "
+            f"{_num(e['stiffness_at_load_n_per_mm']):>6.1f} "
+            f"{_num(e['constraint_force_rms_n']):>12.2f} {str(e['limited']):>7}"
         )
     return "\n".join(lines)
-
-
-def _pyplot():  # matplotlib.pyplot, imported late so the Agg backend is set first
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def plot_angle(out: Path, angle: float, results: list[tuple[dict, dict]]) -> None:
     """Load against tibial translation at one flexion angle: a panel per test axis, both
     knees in each, loading and unloading (the loop between them: friction, ligament
     damping and the force loop's lag)."""
-    plt = _pyplot()
+    plt = pyplot()
     axes_run = sorted({m["axis"] for m, _ in results}, key=list(AXES).index)
+    if not axes_run:
+        return
     fig, panels = plt.subplots(1, len(axes_run), figsize=(4.2 * len(axes_run), 4.0), squeeze=False)
     for panel, axis in zip(panels[0], axes_run, strict=True):
         for metrics, log in results:
             if metrics["axis"] != axis:
                 continue
-            protocol = laxity.protocol_from_dict(metrics["protocol"])
-            _, windows = laxity.make_laxity_task(protocol)
-            for w in windows:
+            protocol = protocol_of(metrics)
+            for w in make_laxity_task(protocol).windows:
                 if w.flexion_deg != angle:
                     continue
                 t = log["state_t"]
@@ -318,15 +332,14 @@ def plot_angle(out: Path, angle: float, results: list[tuple[dict, dict]]) -> Non
         if panel.lines:
             panel.legend(loc="lower right")
     fig.tight_layout()
-    fig.savefig(out / f"laxity_{angle:g}deg.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / f"laxity_{angle:g}deg.png", dpi=110)
 
 
-def plot_timeline(path: Path, log: dict, protocol: LaxityProtocol, metrics: dict) -> None:
+def plot_timeline(path: Path, log: dict, protocol: LaxityConfig, metrics: dict) -> None:
     """Forces (desired dashed), tibial translation, flexion and ligament tensions."""
-    plt = _pyplot()
+    plt = pyplot()
     t = log["state_t"]
-    labels = laxity.axis_labels(protocol.axis)
+    labels = axis_labels(protocol.axis)
     fig, ax = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
     for i, name in enumerate(labels):
         ax[0].plot(t, log["force_desired"][:, i], "--", color=f"C{i}", lw=1.0)
@@ -349,9 +362,10 @@ def plot_timeline(path: Path, log: dict, protocol: LaxityProtocol, metrics: dict
     ax[3].set_xlabel("time [s]")
     ax[3].legend(loc="upper left")
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_figure(fig, path, dpi=100)
 
 
+# The guard is required, not style: Dask starts its workers with multiprocessing "spawn",
+# which re-imports this file in every worker process.
 if __name__ == "__main__":
     raise SystemExit(main())

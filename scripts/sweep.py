@@ -1,4 +1,4 @@
-"""Parameter studies of the paper's experiments on Dask distributed (``ns_drake.sweep``).
+"""Parameter studies of the paper's experiments on Dask distributed (``ns_drake.studies``).
 
 The paper tuned its gains with "a preliminary study in simulation containing 30 trials for
 each experiment"; this runs such studies: a grid or random samples over any scenario keys,
@@ -15,7 +15,7 @@ trials), OUT/summary_<measure>.csv and OUT/<measure>.png (line or heat map).
 A bad --param, --set or key exits 2 with one line naming the key, before a cluster starts.
 """
 
-from ns_drake.studies.sweep import main
+from ns_drake.studies.cli import main
 
 # The guard is required, not style: Dask starts its workers with multiprocessing "spawn",
 # which re-imports this file in every worker process.

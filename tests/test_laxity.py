@@ -11,6 +11,7 @@ at 60 N; constraint RMS 2.0 / 1.0 N (max 4.8 / 2.4 N); ~8 s of CPU per knee.
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
@@ -236,13 +237,58 @@ def test_the_constraint_forces_stay_within_a_few_newtons(drawer):
         assert entry["load_error_rms_n"] < 5.0
 
 
-def test_a_bad_angle_exits_before_simulating(tmp_path):
-    result = subprocess.run(
-        [sys.executable, str(REPO / "diagrams" / "knee_laxity.py"), "--angles", "90"],
+def _laxity_script(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, str(REPO / "diagrams" / "knee_laxity.py"), *args],
         capture_output=True,
         text=True,
-        cwd=tmp_path,
-        timeout=120,
+        cwd=cwd,
+        timeout=300,
     )
-    assert result.returncode == 2
-    assert "angles_deg" in result.stderr and not (tmp_path / "results").exists()
+
+
+@pytest.mark.parametrize(
+    "flags, key",
+    [
+        (["--set", "laxity.angles_deg=[90]"], "laxity.angles_deg"),
+        (["--set", "laxity.axis=medial"], "laxity.axis"),  # the study's own dimension
+        (["--set", "controller.kind=admittance"], "controller.kind"),
+    ],
+)
+def test_a_bad_protocol_exits_before_simulating(tmp_path, flags, key):
+    result = _laxity_script(*flags, cwd=tmp_path)
+    assert result.returncode == 2, result.stderr[-2000:]
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {key}"), result.stderr
+    assert not (tmp_path / "results").exists()
+
+
+def test_the_script_runs_through_the_study_runner_and_resumes(tmp_path):
+    """One short run on a one-worker cluster writes every promised file; a second call
+    runs nothing (the trial's row and folder are there) and only redraws."""
+    out = tmp_path / "out"
+    args = ["--knee", "intact", "--axes", "anterior", "--duration", "0.3", "--out", str(out)]
+    args += ["--set", "laxity.angles_deg=[0]", "--workers", "1", "--no-progress"]
+    first = _laxity_script(*args, cwd=tmp_path)
+    assert first.returncode == 0, first.stderr[-3000:]
+    run = out / "intact" / "anterior"
+    for name in ("metrics.json", "log.npz", "scenario.yaml", "timeline.png"):
+        assert (run / name).is_file(), name
+    assert (out / "laxity_0deg.png").is_file() and (out / "log.npz").is_file()
+    summary = json.loads((out / "metrics.json").read_text())
+    assert summary["status"] == "ok" and summary["protocol"]["angles_deg"] == [0.0]
+    (entry,) = summary["laxity"]
+    assert (entry["knee"], entry["axis"], entry["flexion_deg"]) == ("intact", "anterior", 0.0)
+    assert not entry["complete"]  # 0.3 s is in the lead-in: the window was not reached
+    assert "acl_deficiency" in summary
+    per_run = json.loads((run / "metrics.json").read_text())
+    assert (per_run["knee"], per_run["axis"], per_run["status"]) == ("intact", "anterior", "ok")
+    table = (out / "results.csv").read_bytes()
+    log = (run / "log.npz").read_bytes()
+
+    again = _laxity_script(*args, cwd=tmp_path)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert (out / "results.csv").read_bytes() == table
+    assert (run / "log.npz").read_bytes() == log
+    # The per-run line ("intact anterior: status ok, ...") is printed for runs made now.
+    assert "anterior: status ok" in first.stdout and "anterior: status" not in again.stdout

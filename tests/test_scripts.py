@@ -100,8 +100,25 @@ SHORT_RUNS = {
             "{out}",
             "--no-progress",
         ),
-        ("results.csv",),
+        ("results.csv", "summary_force_error_mean_n.csv"),
         sweep_rows_ok,
+    ),
+    # Every knee and axis, each a trial on a one-worker LocalCluster (~30 s).
+    "diagrams/knee_laxity.py": ShortRun(
+        (*DIAGRAM_ARGS, "--workers", "1"),
+        (
+            "metrics.json",
+            "log.npz",
+            "results.csv",
+            "laxity_0deg.png",
+            *(
+                f"{k}/{a}/{f}"
+                for k in ("intact", "acl_deficient")
+                for a in ("anterior", "compression")
+                for f in ("metrics.json", "log.npz", "scenario.yaml", "timeline.png")
+            ),
+        ),
+        statuses_ok,
     ),
     # One controller on one experiment at paper gains (test_baselines runs all of them).
     "scripts/compare_controllers.py": ShortRun(
@@ -116,7 +133,7 @@ SHORT_RUNS = {
             "--duration",
             "0.3",
         ),
-        ("table.md", "contact/null_space.json"),
+        ("table.md", "results.csv", "contact/null_space.json", "contact/null_space_series.npz"),
         compare_runs_ok,
     ),
     # Its own smoke mode, without the time-step convergence study (~20 s alone).

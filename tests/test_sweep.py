@@ -20,17 +20,11 @@ import numpy as np
 import pytest
 
 from ns_drake.config.scenario import ScenarioError
-from ns_drake.studies import sweep
-from ns_drake.studies.sweep import (
-    Study,
-    SweepError,
-    parse_param,
-    plan,
-    read_results,
-    run_study,
-    run_trial,
-    surface_jitter,
-)
+from ns_drake.studies import cli, runner, sweep
+from ns_drake.studies.params import SweepError, parse_param, surface_jitter
+from ns_drake.studies.results import read_results
+from ns_drake.studies.sweep import Study, plan, run_study
+from ns_drake.studies.trials import run_trial
 
 ROOT = Path(__file__).resolve().parent.parent
 FAIL_AT_D = 5.0
@@ -50,7 +44,7 @@ FAKE = f"{__name__}:fake_runner"
 
 @pytest.fixture(scope="module")
 def client():
-    with sweep.open_client(workers=2) as c:
+    with runner.open_client(workers=2) as c:
         yield c
 
 
@@ -211,7 +205,7 @@ def test_bad_param_syntax_names_the_key(spec, message):
     "study, message",
     [
         (Study(params=(parse_param("controller.Tee=1,2"),)), "controller.Tee: unknown key"),
-        (Study(params=(parse_param("controller.T=-1,0.2"),)), "controller.T: -1.0 is out of range"),
+        (Study(params=(parse_param("controller.T=-1,0.2"),)), "controller.T: -1 is out of range"),
         (
             Study(params=(parse_param("controller.priority=position,sideways"),)),
             "controller.priority:",
@@ -300,8 +294,8 @@ def test_main_bad_syntax_exits_2_without_a_cluster(monkeypatch, capsys):
     def no_cluster(*args, **kwargs):
         raise AssertionError("a cluster was started")
 
-    monkeypatch.setattr(sweep, "open_client", no_cluster)
-    assert sweep.main(["--param", "controller.T=0.1:0.3"]) == 2
+    monkeypatch.setattr(runner, "open_client", no_cluster)
+    assert cli.main(["--param", "controller.T=0.1:0.3"]) == 2
     assert capsys.readouterr().err == "error: controller.T: range '0.1:0.3' must be LO:HI:N\n"
 
 
@@ -309,20 +303,20 @@ def test_main_runs_a_study_on_an_existing_scheduler(client, tmp_path, capsys):
     args = ["--runner", FAKE, "--out", str(tmp_path), "--no-progress", "--trials", "2"]
     args += ["--param", "controller.d=0.8,1.2", "--param", "controller.T=0.1:0.2:3"]
     args += ["--scheduler", client.scheduler.address]
-    assert sweep.main(args) == 0
+    assert cli.main(args) == 0
     assert "12 run, 0 skipped, 0 with errors" in capsys.readouterr().out
     assert (tmp_path / "force_error_mean_n.png").exists()
-    assert sweep.main(args) == 0
+    assert cli.main(args) == 0
     assert "0 run, 12 skipped" in capsys.readouterr().out
     # An unknown measure names itself after the results are safe, and lists the known.
-    assert sweep.main([*args, "--measure", "force_error_mean"]) == 2
+    assert cli.main([*args, "--measure", "force_error_mean"]) == 2
     assert "known: force_error_mean_n, wall_time_s\n" in capsys.readouterr().err
 
 
 def test_main_starts_and_closes_an_embedded_cluster(tmp_path, capsys):
     args = ["--runner", FAKE, "--out", str(tmp_path), "--no-progress", "--workers", "1"]
     args += ["--param", "controller.d=0.8:1.6:3", "--random", "4", "--trials", "2"]
-    assert sweep.main(args) == 0
+    assert cli.main(args) == 0
     out = capsys.readouterr().out
     assert "on a local cluster of 1 workers" in out and "8 run" in out
     assert (tmp_path / "force_error_mean_n.png").exists()

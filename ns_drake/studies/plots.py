@@ -1,0 +1,143 @@
+"""Figures of a study's summary: a line over one key, a heat map (or scatter) over two.
+
+The figure shows the mean over the trials of each point with its spread (min-max band and
+std bars on a line; the std in each cell of a heat map), so that a difference between
+points can be read against the noise of the seeds. Non-numeric values (``position``,
+``force``) become categorical axes. Figures are written atomically like every result.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ns_drake.sim.results import atomic_write
+from ns_drake.studies.params import dedupe
+from ns_drake.studies.results import grid
+
+
+def pyplot() -> Any:
+    """matplotlib.pyplot on the Agg backend (no display needed, also in workers)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig: Any, path: Path, dpi: int = 120) -> Path:
+    """Saves and closes ``fig`` as a PNG, through a temporary file renamed over ``path``."""
+    atomic_write(Path(path), lambda f: fig.savefig(f, format="png", dpi=dpi), "wb")
+    pyplot().close(fig)
+    return Path(path)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _label(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _axis(values: Sequence[Any]) -> tuple[list[float], list[str] | None]:
+    """Numeric values as positions; anything else as categories 0, 1, ... with labels."""
+    if all(_is_number(v) for v in values):
+        return [float(v) for v in values], None
+    cats = dedupe(values)
+    return [float(cats.index(v)) for v in values], [_label(c) for c in cats]
+
+
+def _colorbar(fig: Any, mappable: Any, ax: Any, measure: str) -> None:
+    bar = fig.colorbar(mappable, ax=ax, label=f"{measure} (mean)")
+    bar.formatter.set_useOffset(False)  # An offset label would sit on top of the title.
+    bar.update_ticks()
+
+
+def _line(ax: Any, ok: pd.DataFrame, key: str, measure: str) -> None:
+    if all(_is_number(v) for v in ok[key]):
+        ok = ok.sort_values(key)  # Random samples come unordered.
+    x, labels = _axis(list(ok[key]))
+    ax.fill_between(x, ok["min"], ok["max"], alpha=0.25, label="min-max")
+    ax.errorbar(x, ok["mean"], yerr=ok["std"], marker="o", capsize=4, label="mean ± std")
+    if labels is not None:
+        ax.set_xticks(range(len(labels)), labels)
+    ax.set_xlabel(key)
+    ax.set_ylabel(measure)
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+
+
+def _scatter(fig: Any, ax: Any, ok: pd.DataFrame, keys: Sequence[str], measure: str) -> None:
+    x, xl = _axis(list(ok[keys[0]]))
+    y, yl = _axis(list(ok[keys[1]]))
+    sc = ax.scatter(x, y, c=ok["mean"], s=80, cmap="viridis", edgecolors="k")
+    _colorbar(fig, sc, ax, measure)
+    if xl is not None:
+        ax.set_xticks(range(len(xl)), xl)
+    if yl is not None:
+        ax.set_yticks(range(len(yl)), yl)
+    ax.set_xlabel(keys[0])
+    ax.set_ylabel(keys[1])
+
+
+def _heat_map(fig, ax, ok: pd.DataFrame, keys: Sequence[str], measure: str, values) -> None:
+    (x, y), (xs, ys) = keys, values
+    mean = grid(ok, x, y, xs, ys, "mean")
+    std = grid(ok, x, y, xs, ys, "std")
+    im = ax.imshow(mean, origin="lower", aspect="auto", cmap="viridis")
+    _colorbar(fig, im, ax, measure)
+    lo, hi = np.nanmin(mean), np.nanmax(mean)
+    for j, i in zip(*np.nonzero(np.isfinite(mean)), strict=True):
+        dark = hi > lo and (mean[j, i] - lo) / (hi - lo) < 0.5
+        ax.text(
+            i,
+            j,
+            f"{mean[j, i]:.4g}\n±{std[j, i]:.2g}",
+            ha="center",
+            va="center",
+            fontsize=8,
+            color="white" if dark else "black",
+        )
+    ax.set_xticks(range(len(xs)), [_label(v) for v in xs])
+    ax.set_yticks(range(len(ys)), [_label(v) for v in ys])
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+
+
+def plot_measure(
+    summary: pd.DataFrame,
+    keys: Sequence[str],
+    measure: str,
+    path: Path,
+    *,
+    title: str,
+    grid_values: tuple[Sequence[Any], Sequence[Any]] | None = None,
+) -> Path | None:
+    """Line plot (one key), heat map (two keys on a grid, ``grid_values`` = the x and y
+    values in order) or scatter (two keys of a random design) of ``summarize``'s mean.
+
+    Returns None (no figure) for zero or more than two keys or when no point has the
+    measure.
+    """
+    ok = summary[summary["n"] > 0]
+    if ok.empty or not 1 <= len(keys) <= 2:
+        return None
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7.0, 4.8))
+    if len(keys) == 1:
+        _line(ax, ok, keys[0], measure)
+    elif grid_values is None:
+        _scatter(fig, ax, ok, keys, measure)
+    else:
+        _heat_map(fig, ax, ok, keys, measure, grid_values)
+        title += " (cell: mean ± std)"
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    return save_figure(fig, path)
