@@ -30,15 +30,16 @@ from pydrake.systems.primitives import (
     Sine,
 )
 
+from ns_drake import sim
 from ns_drake.control.base import ControlGains
 from ns_drake.control.null_space import NullSpaceController
 from ns_drake.experiments.contact import (
     CONTACT_FORCE_DIRECTIONS,
     CONTACT_POSITION_AXES,
-    start_configuration,
+    TOOL_DOWN,
 )
 from ns_drake.experiments.wiring import add_safety_monitor, connect_controller
-from ns_drake.sim import runner
+from ns_drake.station.kinematics import solve_ik
 from ns_drake.station.station import make_station
 
 RADIUS_M, PERIOD_S = 0.02, 6.0
@@ -46,11 +47,11 @@ RADIUS_M, PERIOD_S = 0.02, 6.0
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    runner.add_common_arguments(parser, "compose_with_drake")
+    sim.add_common_arguments(parser, "compose_with_drake")
     args = parser.parse_args(argv)
-    scenario = runner.scenario_from_args(args, "flat_contact")
+    scenario = sim.scenario_from_args(args, "flat_contact")
     duration = scenario.duration_s or 6.0
-    meshcat = runner.make_meshcat(args)
+    meshcat = sim.make_meshcat(args)
 
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, meshcat))
@@ -97,20 +98,23 @@ def main(argv: list[str] | None = None) -> int:
     builder.Connect(force.get_output_port(), controller.get_f_desired_input_port())
     builder.Connect(wave.get_output_port(1), controller.get_fdot_desired_input_port())
 
-    logs = runner.Logs()
-    logs.add(builder, "state", station.GetOutputPort("rx90b.state"), 0.002)
-    logs.add(builder, "wrench_world", station.GetOutputPort("ft_sensor.wrench_world"), 0.002)
-    logs.add(builder, "diagnostics", controller.get_diagnostics_output_port(), 0.002)
+    logs = sim.Logs()
+    logs.add(builder, "state", station.GetOutputPort("rx90b.state"))
+    logs.add(builder, "wrench_world", station.GetOutputPort("ft_sensor.wrench_world"))
+    logs.add(builder, "diagnostics", controller.get_diagnostics_output_port())
     desired = builder.AddSystem(Multiplexer([2, 1]))
     builder.Connect(xy.get_output_port(), desired.get_input_port(0))
     builder.Connect(force.get_output_port(), desired.get_input_port(1))
-    logs.add(builder, "desired", desired.get_output_port(), 0.002)
+    logs.add(builder, "desired", desired.get_output_port())
     diagram = builder.Build()
 
-    q0 = start_configuration(station, scenario, X_WK, np.array([0.0, 0.0, 0.002]))
-    outcome = runner.simulate(
+    # Start 2 mm above the surface's nominal origin, tool pointing down.
+    X_WT = RigidTransform(X_WK.rotation().multiply(TOOL_DOWN), X_WK.multiply([0.0, 0.0, 0.002]))
+    q0 = solve_ik(
+        station.plant, station.rx90b, station.tcp_frame, X_WT, station.initial_positions()
+    )
+    outcome = sim.simulate(
         diagram,
-        diagram.CreateDefaultContext(),
         duration,
         seed=scenario.seed,
         progress=not args.no_progress,
@@ -119,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
         setup=lambda context: station.set_initial_state(context, q0),
         stop_check=lambda c: monitor.run_finished(monitor.GetMyContextFromRoot(c)),
     )
-    log = logs.arrays(diagram, outcome.context)
+    log = logs.arrays(outcome.context)
     L = controller.diagnostics_layout()
     settled = log["state_t"] > 1.5
     e_pos = np.linalg.norm(log["diagnostics"][settled, L["task_error"]][:, 3:5], axis=1)
@@ -132,10 +136,10 @@ def main(argv: list[str] | None = None) -> int:
         "wall_time_s": outcome.wall_time_s,
         "status": outcome.status,
     }
-    runner.write_results(args.out, metrics, log, scenario)
+    sim.write_results(args.out, metrics, log, scenario)
     for k, v in metrics.items():
         print(f"{k:24s} {v:.4g}" if isinstance(v, float) else f"{k:24s} {v}")
-    runner.wait_for_user(meshcat, args)
+    sim.wait_for_user(meshcat, args)
     return 0
 
 

@@ -18,36 +18,38 @@ from pathlib import Path
 
 import numpy as np
 
-from ns_drake.experiments import contact as contact_experiment
+from ns_drake import sim
+from ns_drake.experiments import CONTACT, run
 from ns_drake.experiments.metrics import PAPER_TABLE1, PAPER_TABLE1_10MM_S, format_comparison
-from ns_drake.sim import runner
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    runner.add_common_arguments(parser, "contact_logo")
+    sim.add_common_arguments(parser, "contact_logo")
     parser.add_argument("--speed", type=float, default=None, help="path speed [mm/s]")
     args = parser.parse_args(argv)
     extra = [] if args.speed is None else [f"task.speed_mm_s={args.speed!r}"]
-    scenario = runner.scenario_from_args(args, "contact_logo", extra)
-    meshcat = runner.make_meshcat(args)
+    scenario = sim.scenario_from_args(args, "contact_logo", extra)
+    meshcat = sim.make_meshcat(args)
 
-    metrics, log, cd = contact_experiment.run(
-        scenario,
-        meshcat=meshcat,
-        record=args.record,
-        progress=not args.no_progress,
-        sliders=args.meshcat,
-    )
-    runner.write_results(args.out, metrics, log, scenario)
-    plot_contact(args.out, log, cd.task.t_task_start_s)
+    with sim.bad_input_exits():  # a task beyond the safety limits exits 2 unsimulated
+        metrics, log, handles = run(
+            CONTACT,
+            scenario,
+            meshcat=meshcat,
+            record=args.record,
+            progress=not args.no_progress,
+            sliders=args.meshcat,
+        )
+    sim.write_results(args.out, metrics, log, scenario)
+    plot_contact(args.out, log, handles.task.t_task_start_s)
     paper = PAPER_TABLE1_10MM_S if scenario.task.speed_mm_s <= 10.0 else PAPER_TABLE1
     print(
         f"contact logo at {scenario.task.speed_mm_s:g} mm/s, status {metrics['status']}, "
         f"{metrics['sim_time_s']:.1f} s simulated in {metrics['wall_time_s']:.1f} s"
     )
     print(format_comparison(metrics, paper))
-    runner.wait_for_user(meshcat, args)
+    sim.wait_for_user(meshcat, args)
     return 0
 
 

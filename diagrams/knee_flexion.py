@@ -20,32 +20,34 @@ from pathlib import Path
 
 import numpy as np
 
-from ns_drake.experiments import knee as knee_experiment
+from ns_drake import sim
+from ns_drake.experiments import KNEE, run
 from ns_drake.experiments.knee import FORCE_AXIS_NAMES
 from ns_drake.experiments.metrics import PAPER_TABLE2, PAPER_TABLE3_FORCE, format_comparison
-from ns_drake.sim import runner
 
 PAPER = {"position": PAPER_TABLE2, "force": PAPER_TABLE3_FORCE}
 
 
 def run_one(args: argparse.Namespace, priority: str, out: Path) -> dict:
-    scenario = runner.scenario_from_args(args, "knee_flexion", [f"controller.priority={priority}"])
-    meshcat = runner.make_meshcat(args)
-    metrics, log, kd = knee_experiment.run(
-        scenario,
-        meshcat=meshcat,
-        progress=not args.no_progress,
-        sliders=args.meshcat,
-        record=None if args.record is None else _record_path(args.record, priority, args),
-    )
-    runner.write_results(out, metrics, log, scenario)
-    plot_fig6(out, log, kd.task.t_task_start_s, priority)
+    scenario = sim.scenario_from_args(args, "knee_flexion", [f"controller.priority={priority}"])
+    meshcat = sim.make_meshcat(args)
+    with sim.bad_input_exits():  # a task beyond the safety limits exits 2 unsimulated
+        metrics, log, handles = run(
+            KNEE,
+            scenario,
+            meshcat=meshcat,
+            progress=not args.no_progress,
+            sliders=args.meshcat,
+            record=None if args.record is None else _record_path(args.record, priority, args),
+        )
+    sim.write_results(out, metrics, log, scenario)
+    plot_fig6(out, log, handles.task.t_task_start_s, priority)
     print(
         f"knee flexion, {priority} priority, status {metrics['status']}, "
         f"{metrics['sim_time_s']:.1f} s simulated in {metrics['wall_time_s']:.1f} s"
     )
     print(format_comparison(metrics, PAPER[priority]))
-    runner.wait_for_user(meshcat, args)
+    sim.wait_for_user(meshcat, args)
     return metrics
 
 
@@ -57,7 +59,7 @@ def _record_path(record: Path, priority: str, args: argparse.Namespace) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    runner.add_common_arguments(parser, "knee_flexion")
+    sim.add_common_arguments(parser, "knee_flexion")
     parser.add_argument("--priority", choices=["position", "force", "both"], default="position")
     args = parser.parse_args(argv)
     if args.priority != "both":

@@ -17,7 +17,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from ns_drake.sim import runner
+from ns_drake import sim
 from ns_drake.station.station import make_station
 
 # Five poses [deg] that swing the arm around its workspace; all well inside the limits.
@@ -43,25 +43,24 @@ def joint_trajectory(duration: float) -> PiecewisePolynomial:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    runner.add_common_arguments(parser, "station_demo")
+    sim.add_common_arguments(parser, "station_demo")
     args = parser.parse_args(argv)
-    scenario = runner.scenario_from_args(args, "station_demo")
-    meshcat = runner.make_meshcat(args)
+    scenario = sim.scenario_from_args(args, "station_demo")
+    meshcat = sim.make_meshcat(args)
 
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, meshcat))
     traj = joint_trajectory(scenario.duration_s)
     source = builder.AddNamedSystem("joint_trajectory", TrajectorySource(traj, 1, True))
     builder.Connect(source.get_output_port(), station.GetInputPort("rx90b.desired_state"))
-    logs = runner.Logs()
-    logs.add(builder, "state", station.GetOutputPort("rx90b.state"), 0.002)
-    logs.add(builder, "desired_state", source.get_output_port(), 0.002)
-    logs.add(builder, "wrench", station.GetOutputPort("ft_sensor.wrench"), 0.002)
+    logs = sim.Logs()
+    logs.add(builder, "state", station.GetOutputPort("rx90b.state"))
+    logs.add(builder, "desired_state", source.get_output_port())
+    logs.add(builder, "wrench", station.GetOutputPort("ft_sensor.wrench"))
     diagram = builder.Build()
     q0 = traj.value(0.0).ravel()
-    outcome = runner.simulate(
+    outcome = sim.simulate(
         diagram,
-        diagram.CreateDefaultContext(),
         scenario.duration_s,
         seed=scenario.seed,
         progress=not args.no_progress,
@@ -69,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         record=args.record,
         setup=lambda context: station.set_initial_state(context, q0),
     )
-    log = logs.arrays(diagram, outcome.context)
+    log = logs.arrays(outcome.context)
     q, v = log["state"][:, :6], log["state"][:, 6:]
     q_d = log["desired_state"][:, :6]
     limits = station.plant.GetVelocityUpperLimits()
@@ -82,11 +81,11 @@ def main(argv: list[str] | None = None) -> int:
         "wall_time_s": outcome.wall_time_s,
         "status": outcome.status,
     }
-    runner.write_results(args.out, metrics, log, scenario)
+    sim.write_results(args.out, metrics, log, scenario)
     _plot(args.out, log)
     for k, val in metrics.items():
         print(f"{k:28s} {val:.4g}" if isinstance(val, float) else f"{k:28s} {val}")
-    runner.wait_for_user(meshcat, args)
+    sim.wait_for_user(meshcat, args)
     return 0
 
 

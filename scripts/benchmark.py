@@ -37,8 +37,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from ns_drake._jit import HAVE_NUMBA
 from ns_drake.config.scenario import load_scenario
-from ns_drake.experiments import contact as contact_experiment
-from ns_drake.experiments import knee as knee_experiment
+from ns_drake.experiments import CONTACT, KNEE, build, run
 from ns_drake.station.kinematics import solve_ik
 from ns_drake.station.station import make_station
 
@@ -69,16 +68,12 @@ def _time_periodic_update(system, context, perturb, n: int) -> list[float]:
 def controller_costs(n: int) -> dict:
     out = {}
     cases = {
-        "contact": (contact_experiment.build_contact_diagram, "contact_logo", []),
-        "multi_force_position": (knee_experiment.build_knee_diagram, "knee_flexion", []),
-        "multi_force_force": (
-            knee_experiment.build_knee_diagram,
-            "knee_flexion",
-            ["controller.priority=force"],
-        ),
+        "contact": (CONTACT, []),
+        "multi_force_position": (KNEE, []),
+        "multi_force_force": (KNEE, ["controller.priority=force"]),
     }
-    for name, (build, scenario_name, overrides) in cases.items():
-        handles = build(load_scenario(scenario_name, overrides=overrides))
+    for name, (spec, overrides) in cases.items():
+        handles = build(spec, load_scenario(spec.scenario, overrides=overrides))
         ctrl = handles.controller
         context = ctrl.CreateDefaultContext()
         x0 = np.r_[handles.q0, np.zeros(6)]
@@ -118,7 +113,7 @@ def diffik_cost(n: int) -> dict:
     h = 1.0 / scenario.controller.rate_hz
     diffik = DifferentialInverseKinematicsIntegrator(plant, station.tcp_frame, h, params)
     context = diffik.CreateDefaultContext()
-    q0 = contact_experiment.build_contact_diagram(scenario).q0
+    q0 = build(CONTACT, scenario).q0
     diffik.SetPositions(context, q0)
     plant_context = plant.CreateDefaultContext()
     plant.SetPositions(plant_context, station.rx90b, q0)
@@ -137,7 +132,7 @@ def diffik_cost(n: int) -> dict:
 
 
 def ligament_cost(n: int) -> dict:
-    kd = knee_experiment.build_knee_diagram(load_scenario("knee_flexion"))
+    kd = build(KNEE, load_scenario("knee_flexion"))
     lig = kd.station.ligaments
     context = lig.CreateDefaultContext()
     plant = kd.station.plant
@@ -191,13 +186,9 @@ def _context_at(station, q):
 
 def diagram_speed(duration: float) -> tuple[dict, dict]:
     ratio, rtf = {}, {}
-    for name, module, scenario_name in (
-        ("contact", contact_experiment, "contact_logo"),
-        ("knee", knee_experiment, "knee_flexion"),
-    ):
-        # Start timing after the lead-in, in steady contact: run to t0 untimed.
-        scenario = load_scenario(scenario_name, overrides=[f"duration_s={duration}"])
-        metrics, _, handles = module.run(scenario)
+    for name, spec in (("contact", CONTACT), ("knee", KNEE)):
+        scenario = load_scenario(spec.scenario, overrides=[f"duration_s={duration}"])
+        metrics, _, handles = run(spec, scenario)
         wall = metrics["wall_time_s"]
         floor = _plant_alone_wall(handles, duration, lift_ligaments=(name == "knee"))
         ratio[name] = round(wall / floor, 3)
@@ -213,11 +204,11 @@ def time_step_convergence(quick: bool) -> list[dict]:
         s = load_scenario(
             "contact_logo", overrides=[f"plant.time_step={h}", f"duration_s={contact_duration}"]
         )
-        m, _, _ = contact_experiment.run(s)
+        m = run(CONTACT, s).metrics
         k = load_scenario(
             "knee_flexion", overrides=[f"plant.time_step={h}"] + (["duration_s=8"] if quick else [])
         )
-        mk, _, _ = knee_experiment.run(k)
+        mk = run(KNEE, k).metrics
         keys_c = [
             "position_error_max_mm",
             "position_error_mean_mm",

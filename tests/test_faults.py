@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 from pydrake.trajectories import PiecewisePolynomial
 
+from ns_drake import sim
 from ns_drake.config.scenario import load_scenario
-from ns_drake.experiments import contact as contact_experiment
+from ns_drake.experiments import CONTACT, build, simulate
 from ns_drake.experiments.tasks import TaskTrajectories
-from ns_drake.sim import runner
 
 NOISELESS = ["sensor.noise_std_n=0", "sensor.noise_std_nm=0"]
 
@@ -35,22 +35,16 @@ def _flat_task(
 
 def _run(scenario_name: str, overrides, duration: float, task=None):
     scenario = load_scenario(scenario_name, overrides=[f"duration_s={duration}", *overrides])
-    cd = contact_experiment.build_contact_diagram(scenario, task=task)
-    out = runner.simulate(
-        cd.diagram,
-        cd.diagram.CreateDefaultContext(),
-        duration,
-        progress=False,
-        seed=scenario.seed,
-        setup=lambda c: cd.station.set_initial_state(c, cd.q0),
-        stop_check=lambda c: cd.monitor.run_finished(cd.monitor.GetMyContextFromRoot(c)),
-    )
-    log = cd.logs.arrays(cd.diagram, out.context)
-    log["force_measured"] = -log["wrench_world"][:, 2]
+    cd = build(CONTACT, scenario, task=task)
+    out, log = simulate(cd)
+    log["force_measured"] = cd.forces_along_axes(log["wrench_world"])[:, 0]
     return out, log, cd
 
 
 def _assert_commands_finite(log):
+    """What the controller sent the servo, and what the arm did, stayed finite."""
+    assert len(log["command"]) > 0
+    assert np.all(np.isfinite(log["command"]))
     assert np.all(np.isfinite(log["state"]))
 
 
@@ -84,7 +78,7 @@ def test_contact_lost_for_too_long_stops_before_the_tool_falls_far():
         5.0,
     )
     assert out.status.startswith("safe stop") and "contact lost" in out.status
-    z = contact_experiment.tcp_positions_in_task_frame(cd, log["state"][:, :6])[:, 2]
+    z = cd.tcp_in_task_frame(log["state"][:, :6])[1][:, 2]
     t = log["state_t"]
     fall = z[t < 2.5].min() - z.min()
     # Out of contact the approach speed is capped (10 mm/s) and the stop comes after
@@ -195,7 +189,7 @@ def test_a_target_leaving_the_workspace_stops_at_its_border():
         _flat_task(3.0, 10.0, path),
     )
     assert "workspace" in out.status, out.status
-    p = contact_experiment.tcp_positions_in_task_frame(cd, log["state"][:, :6])
+    p = cd.tcp_in_task_frame(log["state"][:, :6])[1]
     assert np.linalg.norm(p, axis=1).max() < 0.105
 
 
@@ -234,22 +228,21 @@ def test_passing_a_wrist_singularity_keeps_commands_bounded():
         f"environment.position_m={list(map(float, surface))}",
     ]
     scenario = load_scenario("flat_contact", overrides=overrides)
-    cd = contact_experiment.build_contact_diagram(scenario, task=_flat_task(3.0, 10.0, path))
-    q0 = np.radians(q_deg)
-    out = runner.simulate(
-        cd.diagram,
-        cd.diagram.CreateDefaultContext(),
-        3.0,
-        progress=False,
-        setup=lambda c: cd.station.set_initial_state(c, q0),
-    )
-    log = cd.logs.arrays(cd.diagram, out.context)
+    cd = build(CONTACT, scenario, task=_flat_task(3.0, 10.0, path))
+    cd.q0 = np.radians(q_deg)  # Start at the near-singular pose itself.
+    out, log = simulate(cd)
     q5 = np.degrees(log["state"][:, 4])
     assert q5.min() < 0.5 < q5.max() or abs(q5).min() < 0.5  # It did pass near q5 = 0.
     assert out.status in ("ok",) or out.status.startswith("safe stop"), out.status
     limits = cd.station.plant.GetVelocityUpperLimits()
-    assert np.all(np.isfinite(log["state"]))
-    assert np.all(np.abs(log["state"][:, 6:]).max(axis=0) <= limits)
+    _assert_commands_finite(log)
+    # The controller caps its commands at controller.joint_speed_fraction of the limits ...
+    cap = scenario.controller.joint_speed_fraction * limits
+    assert np.all(np.abs(log["command"][:, 6:]) <= cap * (1 + 1e-12))
+    # ... and through q5 = 0 the damped pseudo-inverse kept them near what the task needs:
+    # measured at most 1.0 % of the limits (J3), bounded here by 3 %.
+    assert np.all(np.abs(log["command"][:, 6:]).max(axis=0) <= 0.03 * limits)
+    assert np.all(np.abs(log["state"][:, 6:]).max(axis=0) <= 0.03 * limits)
 
 
 def test_runs_with_the_same_seed_give_identical_logs():
@@ -279,7 +272,7 @@ def test_an_exception_or_ctrl_c_inside_the_run_ends_it_with_a_status(error, stat
     builder = DiagramBuilder()
     builder.AddSystem(Fails())
     diagram = builder.Build()
-    out = runner.simulate(diagram, diagram.CreateDefaultContext(), 1.0, progress=False)
+    out = sim.simulate(diagram, 1.0, progress=False)
     assert out.status == status
     assert 0.25 < out.sim_time_s < 1.0
 

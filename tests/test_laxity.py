@@ -1,4 +1,4 @@
-"""Tests of the knee laxity protocol (ns_drake.laxity, diagrams/knee_laxity.py, issue #10).
+"""Tests of the knee laxity protocol (ns_drake.experiments.laxity, diagrams/knee_laxity.py).
 
 Why: a laxity test is only meaningful with the right signs (an anterior drawer moves the
 TIBIA anterior, i.e. the robot pushes the femur posterior) and with the constraint axes
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -23,17 +24,15 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 
-from ns_drake.config.scenario import load_scenario
+from ns_drake.config import LaxityConfig, ScenarioError, load_scenario
+from ns_drake.experiments import LAXITY, run
 from ns_drake.experiments.laxity import (
     AXES,
     LaxityLoadLimiter,
-    LaxityProtocol,
     axis_labels,
+    excursion_limit_mm,
     laxity_force_directions,
     make_laxity_task,
-    protocol_from_dict,
-    protocol_from_scenario,
-    run_laxity,
 )
 
 REPO = Path(__file__).resolve().parents[1]
@@ -59,14 +58,15 @@ ENTRY_KEYS = {
 # The short protocol of the simulation tests: 0 deg, 60 N, fast ramps (3.4 s simulated).
 # 60 N keeps the ACL-deficient drawer (~11 mm) below the 15 mm displacement limit, so
 # both knees are compared at the same load.
-SHORT = dict(
-    angles_deg=(0.0,),
-    load_n=60.0,
-    ramp_s=1.0,
-    hold_s=0.2,
-    settle_s=0.5,
-    lead_in_s=0.5,
-)
+SHORT = [
+    "laxity.axis=anterior",
+    "laxity.angles_deg=[0.0]",
+    "laxity.load_n=60.0",
+    "laxity.ramp_s=1.0",
+    "laxity.hold_s=0.2",
+    "laxity.settle_s=0.5",
+    "laxity.lead_in_s=0.5",
+]
 
 
 # ---------------------------------------------------------------------- the protocol
@@ -87,8 +87,9 @@ def test_an_anterior_drawer_pushes_the_femur_posterior():
 
 
 def test_the_task_visits_each_angle_and_ramps_only_the_test_axis():
-    protocol = LaxityProtocol(axis="medial", angles_deg=(0.0, 30.0), load_n=80.0)
-    task, windows = make_laxity_task(protocol)
+    protocol = LaxityConfig(axis="medial", angles_deg=[0.0, 30.0], load_n=80.0)
+    task = make_laxity_task(protocol)
+    windows = task.windows
     assert [w.flexion_deg for w in windows] == [0.0, 30.0]
     for w in windows:
         assert w.t_ramp_start < w.t_peak_start < w.t_peak_end < w.t_ramp_end
@@ -110,17 +111,23 @@ def test_the_task_visits_each_angle_and_ramps_only_the_test_axis():
 
 
 def test_compression_ramps_on_top_of_the_preload():
-    task, (w,) = make_laxity_task(LaxityProtocol(axis="compression", angles_deg=(0.0,)))
+    task = make_laxity_task(LaxityConfig(axis="compression", angles_deg=[0.0]))
+    (w,) = task.windows
     np.testing.assert_allclose(task.force.value(w.t_peak_start).ravel(), [0, 0, 120])
 
 
-def test_bad_protocols_are_refused():
-    with pytest.raises(ValueError, match="axis"):
-        LaxityProtocol(axis="upward")
-    with pytest.raises(ValueError, match="angles_deg"):
-        LaxityProtocol(angles_deg=(0.0, 90.0))
-    with pytest.raises(ValueError, match="load_n"):
-        LaxityProtocol(load_n=0.0)
+@pytest.mark.parametrize(
+    "assignment, message",
+    [
+        ("laxity.axis=upward", "laxity.axis: 'upward' is not one of anterior, posterior"),
+        ("laxity.angles_deg=[0.0, 90.0]", "laxity.angles_deg[1]: 90 is out of range"),
+        ("laxity.load_n=0", "laxity.load_n: 0 is out of range"),
+        ("laxity.angles_deg=[]", "laxity.angles_deg"),
+    ],
+)
+def test_bad_protocols_are_refused_naming_the_key(assignment, message):
+    with pytest.raises(ScenarioError, match=re.escape(message)):
+        load_scenario("knee_laxity", overrides=[assignment])
 
 
 def test_the_scenarios_differ_only_in_the_acl():
@@ -133,20 +140,23 @@ def test_the_scenarios_differ_only_in_the_acl():
     # Lenhart 2015 stiffness per unit strain (design doc).
     k = {n: getattr(intact.ligaments, n).stiffness_n for n in ("acl", "pcl", "mcl", "lcl")}
     assert k == {"acl": 9840.0, "pcl": 6000.0, "mcl": 8000.0, "lcl": 2400.0}
-    protocol = protocol_from_scenario(intact, "anterior")
-    assert (protocol.load_n, protocol.preload_n) == (100.0, 20.0)
+    protocol = intact.laxity
+    assert (protocol.axis, protocol.load_n, protocol.preload_n) == ("anterior", 100.0, 20.0)
     # The displacement limits keep the condyles on this plateau (see laxity.AXES).
-    assert protocol.excursion_limit == 18.0
-    assert protocol_from_scenario(intact, "medial").excursion_limit == 12.0
-    assert protocol_from_dict(dict(protocol.__dict__)) == protocol
+    assert excursion_limit_mm(protocol) == 18.0
+    medial = load_scenario("knee_laxity", overrides=["laxity.axis=medial"]).laxity
+    assert excursion_limit_mm(medial) == 12.0
+    given = load_scenario("knee_laxity", overrides=["laxity.excursion_limit_mm=7"]).laxity
+    assert excursion_limit_mm(given) == 7.0
 
 
 def _limiter_output(translation_m: float, limit_mm: float) -> tuple[np.ndarray, float]:
     """The limiter's output at the end of a ramp, with the femur at a fixed offset."""
-    protocol = LaxityProtocol(
-        axis="anterior", angles_deg=(0.0,), ramp_s=1.0, translation_limit_mm=limit_mm
+    protocol = LaxityConfig(
+        axis="anterior", angles_deg=[0.0], ramp_s=1.0, translation_limit_mm=limit_mm
     )
-    task, (w,) = make_laxity_task(protocol)
+    task = make_laxity_task(protocol)
+    (w,) = task.windows
     layout = {"task_error": slice(0, 6), "size": 6}
     builder = DiagramBuilder()
     source = builder.AddSystem(TrajectorySource(task.force, 1, True))
@@ -186,11 +196,7 @@ def drawer() -> dict[str, dict]:
     """The short anterior drawer on both knees: knee -> metrics."""
     out = {}
     for knee, name in (("intact", "knee_laxity"), ("acl_deficient", "knee_laxity_acl_deficient")):
-        scenario = load_scenario(name)
-        metrics, log, _ = run_laxity(
-            scenario, protocol_from_scenario(scenario, "anterior", **SHORT)
-        )
-        out[knee] = metrics
+        out[knee] = run(LAXITY, load_scenario(name, overrides=SHORT)).metrics
     return out
 
 

@@ -13,7 +13,7 @@ from pydrake.systems.primitives import ConstantValueSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from ns_drake.config.scenario import load_scenario
-from ns_drake.sim.runner import Logs
+from ns_drake.sim import Logs
 from ns_drake.station.station import make_station
 
 Q0 = np.radians([0.0, 30.0, 100.0, 0.0, 50.0, 0.0])
@@ -39,7 +39,7 @@ def _run(traj: PiecewisePolynomial, duration: float, overrides=(), force=None):
     context = simulator.get_mutable_context()
     station.set_initial_state(context, traj.value(0.0).ravel())
     simulator.AdvanceTo(duration)
-    return logs.arrays(diagram, context), station, simulator
+    return logs.arrays(context), station, simulator
 
 
 def test_servo_step_response_has_finite_bandwidth_and_no_overspeed():

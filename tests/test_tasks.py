@@ -361,7 +361,7 @@ def test_stacking_preserves_each_component() -> None:
     """The merged-breaks re-expansion reproduces the scalar rows exactly."""
     a = quintic_path(np.array([0.0, 1.0, 0.0]), 0.7, 0.3, 0.0)
     b = quintic_path(np.array([2.0, -1.0]), 0.9, 0.45, 0.1)
-    stacked = tasks._stack_scalar([a, b], 6.0)
+    stacked = tasks.stack_rows([a, b], 6.0)
     ts = np.linspace(0.0, 6.0, 3001)
     np.testing.assert_allclose(stacked.vector_values(ts)[0], a.vector_values(ts)[0], atol=1e-12)
     np.testing.assert_allclose(stacked.vector_values(ts)[1], b.vector_values(ts)[0], atol=1e-12)

@@ -43,10 +43,8 @@ from pydrake.multibody.plant import (
     MultibodyPlant,
 )
 from pydrake.multibody.tree import (
-    FixedOffsetFrame,
     ModelInstanceIndex,
     PdControllerGains,
-    PrismaticJoint,
 )
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Diagram, DiagramBuilder
@@ -54,11 +52,10 @@ from pydrake.systems.primitives import (
     ConstantVectorSource,
     MatrixGain,
     RandomSource,
-    TrajectorySource,
 )
-from pydrake.trajectories import PiecewisePolynomial
 
 from ns_drake.config.scenario import Scenario
+from ns_drake.station.faults import add_soft_patch, add_surface_lift, connect_surface_drop
 from ns_drake.station.ft_sensor import ForceTorqueSensor, SensorFaults, Window
 
 MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
@@ -85,24 +82,6 @@ _SETUPS = {
     ),
 }
 LIGAMENT_NAMES = ("acl", "pcl", "mcl", "lcl")
-
-# The soft patch of the flat surface (fault injection), a box whose top is at z = 0.
-_SOFT_PATCH_SDF = """<?xml version="1.0"?>
-<sdf version="1.9"><model name="soft_patch"><link name="soft_patch">
-  <inertial><mass>0.1</mass></inertial>
-  <visual name="top"><pose>{cx} 0 -0.005 0 0 0</pose>
-    <geometry><box><size>{sx} 0.6 0.01</size></box></geometry>
-    <material><diffuse>0.9 0.5 0.5 1</diffuse></material></visual>
-  <collision name="top"><pose>{cx} 0 -0.005 0 0 0</pose>
-    <geometry><box><size>{sx} 0.6 0.01</size></box></geometry>
-    <drake:proximity_properties>
-      <drake:rigid_hydroelastic/>
-      <drake:point_contact_stiffness>{k}</drake:point_contact_stiffness>
-      <drake:relaxation_time>0.0</drake:relaxation_time>
-      <drake:mu_dynamic>{mu}</drake:mu_dynamic><drake:mu_static>{mu}</drake:mu_static>
-    </drake:proximity_properties></collision>
-</link></model></sdf>
-"""
 
 
 def make_parser(plant: MultibodyPlant) -> Parser:
@@ -149,11 +128,11 @@ class Station(Diagram):
             # The surface is unknown to the controller: it may sit anywhere along its normal.
             X_WE = RigidTransform(np.asarray(env.position_m) + [0.0, 0.0, env.surface_offset_m])
             if scenario.faults.surface_drop.start_s >= 0.0:
-                self.surface_joint = self._add_surface_lift(env_body, X_WE)
+                self.surface_joint = add_surface_lift(plant, env_body, X_WE)
             else:
                 plant.WeldFrames(plant.world_frame(), env_body.body_frame(), X_WE)
             if env.kind == "flat" and scenario.faults.soft_patch_x_m < 1.0:
-                self._add_soft_patch(parser, env_body, scenario)
+                add_soft_patch(parser, plant, env_body, scenario)
 
         # PD gains must exist before Finalize so the plant treats the actuators as servos;
         # their values are set below from the finalized mass matrix.
@@ -189,7 +168,7 @@ class Station(Diagram):
             builder.Connect(zero.get_output_port(), plant.get_actuation_input_port(self.rx90b))
 
         if self.surface_joint is not None:
-            self._connect_surface_lift(builder, scenario)
+            connect_surface_drop(builder, plant, self.surface_joint, scenario.faults)
 
         s = scenario.sensor
         self.sensor = builder.AddNamedSystem(
@@ -333,58 +312,6 @@ class Station(Diagram):
                     )
                 props.UpdateProperty("material", "coulomb_friction", friction)
                 self.scene_graph.AssignRole(source, gid, props, RoleAssign.kReplace)
-
-    def _add_surface_lift(self, env_body, X_WE: RigidTransform) -> PrismaticJoint:
-        """Fault injection: the surface rides a stiff servoed slide along its normal."""
-        plant = self.plant
-        mount = plant.AddFrame(FixedOffsetFrame("surface_mount", plant.world_frame(), X_WE))
-        joint = plant.AddJoint(
-            PrismaticJoint("surface_lift", mount, env_body.body_frame(), [0.0, 0.0, 1.0])
-        )
-        actuator = plant.AddJointActuator("surface_lift", joint, effort_limit=1e6)
-        # ~1 kHz bandwidth on the surface's mass: a drop follows its schedule closely.
-        m = max(env_body.default_mass(), 0.1)
-        w = 2 * np.pi * 150.0
-        actuator.set_controller_gains(PdControllerGains(p=m * w * w, d=2 * m * w))
-        return joint
-
-    def _connect_surface_lift(self, builder: DiagramBuilder, scenario: Scenario) -> None:
-        """Drop the surface by surface_drop_depth_m (in 20 ms), hold, bring it back."""
-        f = scenario.faults
-        t0, hold, depth = f.surface_drop.start_s, f.surface_drop.duration_s, f.surface_drop_depth_m
-        drop, rise = 0.02, 0.2
-        times = [
-            0.0,
-            t0,
-            t0 + drop,
-            t0 + drop + hold,
-            t0 + drop + hold + rise,
-            t0 + drop + hold + rise + 1.0,
-        ]
-        z = np.array([[0.0, 0.0, -depth, -depth, 0.0, 0.0]])
-        traj = PiecewisePolynomial.CubicShapePreserving(times, z, zero_end_point_derivatives=True)
-        source = builder.AddNamedSystem("surface_drop_schedule", TrajectorySource(traj, 1, True))
-        instance = self.surface_joint.model_instance()
-        builder.Connect(source.get_output_port(), self.plant.get_desired_state_input_port(instance))
-        zero = builder.AddNamedSystem("surface_lift_feedforward", ConstantVectorSource([0.0]))
-        builder.Connect(zero.get_output_port(), self.plant.get_actuation_input_port(instance))
-
-    def _add_soft_patch(self, parser: Parser, surface_body, scenario: Scenario) -> None:
-        """Fault injection: beyond x = soft_patch_x_m (in the surface frame) the flat
-        surface is a separate body of point stiffness soft_patch_stiffness_n_m."""
-        f, env = scenario.faults, scenario.environment
-        half = 0.3  # The flat surface is 0.6 m square (models/environment/flat_surface.sdf).
-        x0 = f.soft_patch_x_m
-        length = half - x0
-        sdf = _SOFT_PATCH_SDF.format(
-            cx=x0 + 0.5 * length, sx=length, k=f.soft_patch_stiffness_n_m, mu=env.friction
-        )
-        patch = parser.AddModelsFromString(sdf, "sdf")[0]
-        body = self.plant.get_body(self.plant.GetBodyIndices(patch)[0])
-        # Raised 0.1 mm so the probe meets the soft patch, not the rigid top beneath it.
-        self.plant.WeldFrames(
-            surface_body.body_frame(), body.body_frame(), RigidTransform([0.0, 0.0, 1e-4])
-        )
 
     def _make_ligaments(self, scenario: Scenario):
         """Rope ligaments between the femur's knee frame and the tibia (its body frame).

@@ -1,0 +1,202 @@
+"""The one ``build`` and the one ``run`` of every experiment (contact, knee, laxity, or any
+``ExperimentSpec`` a user writes).
+
+``build(spec, scenario)`` wires the station, the controller that ``controller.kind`` selects
+(on the spec's task axes, in the scenario's nominal task frame K), the references, the
+safety monitor, the visuals and the standard logs. ``run(spec, scenario)`` builds, simulates
+with the one loop of ``ns_drake.sim`` and evaluates; it never raises for a fault inside the
+run: ``metrics["status"]`` says how it ended.
+
+Standard logs (log.npz, 500 Hz): ``state`` ([q; v] of the robot), ``wrench_world`` (F/T),
+``command`` ([q_command; qdot_command], what the controller sent the servo),
+``diagnostics`` (the controller's), ``pose_desired`` and ``force_desired`` (the references
+as the controller receives them), plus the spec's ``extra_logs``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.geometry import Meshcat
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+
+from ns_drake import sim
+from ns_drake.config import ForceDemand, Scenario, ScenarioError, check_force_demand
+from ns_drake.control import factory
+from ns_drake.experiments.spec import ExperimentDiagram, ExperimentRun, ExperimentSpec
+from ns_drake.experiments.tasks import TaskTrajectories
+from ns_drake.experiments.wiring import (
+    add_force_reference,
+    add_pose_reference,
+    add_safety_monitor,
+    add_sliders,
+    add_trajectory_source,
+    connect_controller,
+    nominal_task_frame,
+)
+from ns_drake.station.kinematics import solve_ik
+from ns_drake.station.station import Station, make_station
+
+
+def check_scenario(spec: ExperimentSpec, scenario: Scenario, task: TaskTrajectories) -> None:
+    """What only the experiment can check before anything is built, as a ScenarioError
+    naming the key: a ``controller.kind`` it does not support, and a force task whose peak
+    (|f| and per axis, sampled from its own trajectory) exceeds the safety limits, which
+    would start the run and then safe-stop it at the first crossing."""
+    kind = scenario.controller.kind
+    if spec.controller_kinds and kind not in spec.controller_kinds:
+        raise ScenarioError(
+            f"controller.kind: {kind!r} is not supported by the {spec.name} experiment; "
+            f"allowed one of {', '.join(spec.controller_kinds)}"
+        )
+    task = spec.make_task(scenario)
+    force = task.force
+    t = np.union1d(
+        np.linspace(force.start_time(), force.end_time(), 4001), force.get_segment_times()
+    )
+    f_K = spec.force_directions(scenario).T @ force.vector_values(t)  # push forces in K
+    key, value = spec.force_demand_key, scenario
+    for part in key.split("."):
+        value = getattr(value, part)
+    peak = ForceDemand(
+        key, value, float(np.max(np.linalg.norm(f_K, axis=0))), float(np.max(np.abs(f_K)))
+    )
+    check_force_demand(scenario, peak)
+
+
+def _controller(
+    scenario: Scenario, station: Station, spec: ExperimentSpec, X_WK, force_directions
+) -> LeafSystem:
+    """The controller of ``controller.kind`` on the spec's axes, with the scenario's gains
+    and the safety section's force saturation and stop ramp."""
+    return factory.make_controller(
+        scenario.controller.kind,
+        plant=station.plant,
+        robot=station.rx90b,
+        tcp_frame=station.tcp_frame,
+        X_WK=X_WK,
+        position_axes=spec.position_axes,
+        force_directions=force_directions,
+        config=scenario.controller,
+        max_force_n=scenario.safety.max_force_n,
+        stop_ramp_s=scenario.safety.stop_ramp_s,
+    )
+
+
+def build(
+    spec: ExperimentSpec,
+    scenario: Scenario,
+    *,
+    meshcat: Meshcat | None = None,
+    task: TaskTrajectories | None = None,
+    sliders: bool = False,
+) -> ExperimentDiagram:
+    """The experiment's diagram, ready to simulate.
+
+    Args:
+        spec: the experiment (``ns_drake.experiments.EXPERIMENTS[name]``).
+        scenario: every number of the run.
+        meshcat: draws the station and the spec's visuals.
+        task: references to use instead of ``spec.make_task(scenario)`` (tests, probes);
+            ``check_scenario`` does not see them: the controller saturates their force to
+            ``safety.max_force_n`` and the monitor stops the run at a limit.
+        sliders: with a ``meshcat``, live sliders for the speed and the force level.
+
+    Raises:
+        ScenarioError: see ``check_scenario``.
+    """
+    if task is None:
+        task = spec.make_task(scenario)
+        check_scenario(spec, scenario, task)
+    X_WK = nominal_task_frame(scenario)
+    D = spec.force_directions(scenario)
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_station(scenario, meshcat))
+    controller = builder.AddNamedSystem("controller", _controller(scenario, station, spec, X_WK, D))
+    connect_controller(builder, station, controller)
+    monitor = add_safety_monitor(builder, station, controller, X_WK, D, scenario.safety)
+    q0 = solve_ik(
+        station.plant,
+        station.rx90b,
+        station.tcp_frame,
+        spec.start_pose(scenario, X_WK, task),
+        station.initial_positions(),
+    )
+    handles = ExperimentDiagram(spec, scenario, station, controller, monitor, task, X_WK, D, q0)
+
+    clock, scale = None, None
+    if meshcat is not None and sliders and spec.sliders:
+        clock, scale = add_sliders(builder, meshcat, scenario.controller.rate_hz, len(D))
+    pose = add_trajectory_source(builder, task.position, "pose_reference", clock)
+    add_pose_reference(builder, pose.get_output_port(), spec.pose_selection, controller)
+    force = add_trajectory_source(builder, task.force, "force_reference", clock).get_output_port()
+    if scale is not None:
+        builder.Connect(force, scale.get_input_port())
+        force = scale.get_output_port()
+    if spec.shape_force is not None:
+        force = spec.shape_force(builder, handles, force)
+    add_force_reference(builder, force, controller)
+    if meshcat is not None and spec.add_visuals is not None:
+        spec.add_visuals(builder, handles, meshcat)
+
+    logs = handles.logs
+    logs.add(builder, "state", station.GetOutputPort("rx90b.state"))
+    logs.add(builder, "wrench_world", station.GetOutputPort("ft_sensor.wrench_world"))
+    logs.add(builder, "command", controller.GetOutputPort("desired_state"))
+    logs.add(builder, "diagnostics", controller.GetOutputPort("diagnostics"))
+    logs.add(builder, "pose_desired", pose.get_output_port())
+    logs.add(builder, "force_desired", force)
+    for name, port in spec.extra_logs:
+        logs.add(builder, name, station.GetOutputPort(port))
+    handles.diagram = builder.Build()
+    handles.diagram.set_name(f"{spec.name}_experiment")
+    return handles
+
+
+def simulate(
+    handles: ExperimentDiagram,
+    *,
+    meshcat: Meshcat | None = None,
+    record=None,
+    progress: bool = False,
+) -> tuple[sim.RunOutcome, dict]:
+    """Simulates a built experiment for the scenario's duration (0 = the task's), the arm
+    at rest at ``handles.q0``; the safety monitor's stop ends the run once the arm is at
+    rest. Returns (outcome, log arrays)."""
+    scenario, monitor = handles.scenario, handles.monitor
+    outcome = sim.simulate(
+        handles.diagram,
+        scenario.duration_s or handles.task.duration_s,
+        seed=scenario.seed,
+        config=scenario.simulator,
+        progress=progress,
+        meshcat=meshcat,
+        record=record,
+        setup=lambda context: handles.station.set_initial_state(context, handles.q0),
+        stop_check=lambda context: monitor.run_finished(monitor.GetMyContextFromRoot(context)),
+    )
+    return outcome, handles.logs.arrays(outcome.context)
+
+
+def run(
+    spec: ExperimentSpec,
+    scenario: Scenario,
+    *,
+    meshcat: Meshcat | None = None,
+    record=None,
+    progress: bool = False,
+    sliders: bool = False,
+    task: TaskTrajectories | None = None,
+) -> ExperimentRun:
+    """Builds, simulates and evaluates; returns (metrics, log, handles).
+
+    ``metrics`` holds the spec's measures, its ``run_info``, ``sim_time_s``,
+    ``wall_time_s`` and ``status``.
+    """
+    handles = build(spec, scenario, meshcat=meshcat, task=task, sliders=sliders)
+    outcome, log = simulate(handles, meshcat=meshcat, record=record, progress=progress)
+    metrics = spec.evaluate(handles, log, outcome)
+    metrics.update(spec.run_info(scenario))
+    metrics.update(
+        sim_time_s=outcome.sim_time_s, wall_time_s=outcome.wall_time_s, status=outcome.status
+    )
+    return ExperimentRun(metrics, log, handles)

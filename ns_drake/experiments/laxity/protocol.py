@@ -1,0 +1,162 @@
+"""The laxity protocol: test axes, the references of one test, its force axes.
+
+See ``ns_drake.experiments.laxity`` for the conventions (tibia fixed, femur on the robot,
+axes named after the tibia's motion, positive targets on the push directions).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.trajectories import PiecewisePolynomial
+
+from ns_drake.config.scenario import LaxityConfig
+from ns_drake.experiments.knee import FORCE_AXIS_NAMES, KNEE_FORCE_DIRECTIONS
+from ns_drake.experiments.tasks import QUINTIC_PEAK_RATE, TaskTrajectories, quintic_polynomial
+
+
+@dataclass(frozen=True)
+class LaxityAxis:
+    """One test axis: which of the controller's three force slots it drives, the
+    direction u in K in which the TIBIA moves relative to the femur under its load, and
+    how far it may go from the nominal pose before the condyles leave the plateau."""
+
+    name: str
+    index: int  # 0 anterior-posterior, 1 medial-lateral, 2 compression (FORCE_AXIS_NAMES)
+    tibia_direction: tuple[float, float, float]
+    excursion_limit_mm: float
+
+
+# Excursion limits from this replica's plateau (ns_drake.geometry.knee): along x the condyles
+# leave it ~23 mm posterior of the nominal pose (measured at 60 deg); along y a
+# condyle's contact point reaches the rolled edge after a 14 mm shift (compartment
+# centres at +-22 mm, edges rolling from +-36 mm). Measured without the ML limit: the
+# ACL-deficient knee at 30 deg snapped from 17 to 31 mm medial (the lateral condyle off
+# the edge) and stayed dislocated. Compression moves the tibia < 1 mm.
+AXES: dict[str, LaxityAxis] = {
+    a.name: a
+    for a in (
+        LaxityAxis("anterior", 0, (1.0, 0.0, 0.0), 18.0),
+        LaxityAxis("posterior", 0, (-1.0, 0.0, 0.0), 18.0),
+        LaxityAxis("medial", 1, (0.0, 1.0, 0.0), 12.0),
+        LaxityAxis("lateral", 1, (0.0, -1.0, 0.0), 12.0),
+        LaxityAxis("compression", 2, (0.0, 0.0, 1.0), 5.0),
+    )
+}
+
+
+def excursion_limit_mm(protocol: LaxityConfig) -> float:
+    """The excursion limit in effect [mm]: the axis's own unless the protocol gives one
+    (``laxity.excursion_limit_mm`` < 0 means the axis's; 0 means none)."""
+    given = protocol.excursion_limit_mm
+    if given is None or given < 0.0:
+        return AXES[protocol.axis].excursion_limit_mm
+    return given
+
+
+@dataclass(frozen=True)
+class LaxityWindow:
+    """Times [s] of one angle's test inside the protocol."""
+
+    flexion_deg: float
+    t_ramp_start: float  # end of the settling hold, start of the loading ramp
+    t_peak_start: float  # load reached
+    t_peak_end: float  # end of the hold at the peak
+    t_ramp_end: float  # end of the unloading ramp
+
+
+@dataclass(frozen=True)
+class LaxityTask(TaskTrajectories):
+    """The references of one protocol, its test windows and the protocol itself."""
+
+    protocol: LaxityConfig | None = None
+    windows: tuple[LaxityWindow, ...] = ()
+
+
+def _base_forces(protocol: LaxityConfig) -> np.ndarray:
+    """Targets of the three force slots with no test load: shear 0, compression preload."""
+    f = np.zeros(3)
+    f[2] = protocol.preload_n
+    return f
+
+
+def make_laxity_task(protocol: LaxityConfig) -> LaxityTask:
+    """The flexion (1x1, rad) and force (3x1, N) references of one protocol, with its windows.
+
+    Force slot order follows ``laxity_force_directions``: slot ``AXES[axis].index`` is
+    the test axis (push direction -u, target 0 -> load -> 0, plus the preload if it is
+    the compression slot), the other two hold 0 N (shear) or the preload (compression).
+    All segments are quintic rest-to-rest (C2), so the feedforward rates are continuous.
+    """
+    axis = AXES[protocol.axis]
+    base = _base_forces(protocol)
+    peak = base.copy()
+    peak[axis.index] += protocol.load_n
+    # Segments as (duration, flexion start, flexion end, forces start, forces end).
+    segments: list[tuple[float, float, float, np.ndarray, np.ndarray]] = []
+    t = 0.0
+    windows: list[LaxityWindow] = []
+
+    def add(duration: float, a0: float, a1: float, f0: np.ndarray, f1: np.ndarray) -> None:
+        nonlocal t
+        if duration > 0.0:
+            segments.append((duration, a0, a1, f0, f1))
+            t += duration
+
+    angle = 0.0
+    add(protocol.lead_in_s, 0.0, 0.0, base, base)
+    for target_deg in protocol.angles_deg:
+        target = math.radians(target_deg)
+        if target != angle:
+            rate = math.radians(protocol.flexion_rate_deg_s)
+            add(QUINTIC_PEAK_RATE * abs(target - angle) / rate, angle, target, base, base)
+            angle = target
+        add(protocol.settle_s, angle, angle, base, base)
+        t_ramp = t
+        add(protocol.ramp_s, angle, angle, base, peak)
+        t_peak = t
+        add(protocol.hold_s, angle, angle, peak, peak)
+        t_peak_end = t
+        add(protocol.ramp_s, angle, angle, peak, base)
+        windows.append(LaxityWindow(target_deg, t_ramp, t_peak, t_peak_end, t))
+    add(protocol.tail_s, angle, angle, base, base)
+
+    breaks = [0.0]
+    flexion, force = [], []
+    for duration, a0, a1, f0, f1 in segments:
+        breaks.append(breaks[-1] + duration)
+        flexion.append(np.array([[quintic_polynomial(a0, a1, duration)]], dtype=object))
+        force.append(
+            np.array([[quintic_polynomial(f0[i], f1[i], duration)] for i in range(3)], dtype=object)
+        )
+    return LaxityTask(
+        name="knee_laxity",
+        position=PiecewisePolynomial(flexion, breaks),
+        force=PiecewisePolynomial(force, breaks),
+        duration_s=breaks[-1],
+        t_task_start_s=windows[0].t_ramp_start,
+        t_task_end_s=windows[-1].t_ramp_end,
+        protocol=protocol,
+        windows=tuple(windows),
+    )
+
+
+def laxity_force_directions(axis: str) -> np.ndarray:
+    """The controller's three push directions (rows, in K) for a test axis.
+
+    The knee experiment's axes (femur on tibia: anterior +x, medial +y, compression -z),
+    with the test axis's slot replaced by -u, the push that loads the tibia along u.
+    """
+    a = AXES[axis]
+    D = np.array(KNEE_FORCE_DIRECTIONS, dtype=float)
+    D[a.index] = -np.asarray(a.tibia_direction, dtype=float)
+    return D
+
+
+def axis_labels(axis: str) -> list[str]:
+    """Names of the three force slots of a test axis's run (the test axis by name)."""
+    labels = list(FORCE_AXIS_NAMES)
+    labels[AXES[axis].index] = axis
+    return labels

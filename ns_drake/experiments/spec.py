@@ -1,0 +1,117 @@
+"""One description of an experiment, and the handles of one built experiment diagram.
+
+Contact, knee and laxity differ only in what this description holds: the controller's task
+axes in the task frame K, the references, where the arm starts, what is drawn in Meshcat,
+an optional stage between the force reference and the controller (the laxity rig's load
+limiter) and how the logs become the paper's measures. ``ns_drake.experiments.build``
+turns any of them into a diagram and ``ns_drake.experiments.run`` simulates and evaluates it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+from pydrake.geometry import Meshcat
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, OutputPort
+
+from ns_drake.config.scenario import Scenario
+from ns_drake.experiments.tasks import TaskTrajectories
+from ns_drake.sim import Logs, RunOutcome
+from ns_drake.station.safety import SafetyMonitor
+from ns_drake.station.station import Station
+
+
+@dataclass(frozen=True)
+class ExperimentSpec:
+    """What makes an experiment; every callable takes the scenario it runs.
+
+    Attributes:
+        name: the registry key (``"contact"``, ``"knee"``, ``"laxity"``).
+        scenario: the named scenario its diagram script starts from.
+        position_axes: rows of [w; v] in K under position control (S_x of eq. 17).
+        force_directions: (scenario) -> unit push directions d_i in K, one row per axis.
+        pose_selection: 6 x m: places the m values of the position trajectory in
+            x_desired = [theta; p] (and their rates in [w; v]); other rows hold the start.
+        make_task: (scenario) -> the references.
+        start_pose: (scenario, X_WK, task) -> the TCP pose X_WT the arm starts at (at rest).
+        evaluate: (handles, log, outcome) -> the measures of metrics.json; may add derived
+            signals to ``log``.
+        run_info: (scenario) -> extra metrics.json entries that name the run's settings.
+        add_visuals: (builder, handles, meshcat) -> None: Meshcat drawings of the task.
+        shape_force: (builder, handles, reference) -> the [f; fdot] port the controller
+            follows, given the reference's; None = the reference itself.
+        extra_logs: (log name, station output port) pairs logged besides the standard ones.
+        force_demand_key: the scenario key that sets its peak force demand (named when
+            the demand exceeds a safety limit, ``build.check_scenario``).
+        controller_kinds: the ``controller.kind`` values it supports; empty = all.
+        sliders: whether live speed/force sliders may warp its references.
+    """
+
+    name: str
+    scenario: str
+    position_axes: tuple[int, ...]
+    force_directions: Callable[[Scenario], np.ndarray]
+    pose_selection: np.ndarray
+    make_task: Callable[[Scenario], TaskTrajectories]
+    start_pose: Callable[[Scenario, RigidTransform, TaskTrajectories], RigidTransform]
+    evaluate: Callable[[ExperimentDiagram, dict[str, np.ndarray], RunOutcome], dict[str, Any]]
+    run_info: Callable[[Scenario], dict[str, Any]] = lambda scenario: {}
+    add_visuals: Callable[[DiagramBuilder, ExperimentDiagram, Meshcat], None] | None = None
+    shape_force: Callable[[DiagramBuilder, ExperimentDiagram, OutputPort], OutputPort] | None = None
+    extra_logs: tuple[tuple[str, str], ...] = ()
+    force_demand_key: str = "task.force_max_n"
+    controller_kinds: tuple[str, ...] = ()
+    sliders: bool = True
+
+
+@dataclass
+class ExperimentDiagram:
+    """A built experiment: the diagram and the handles its evaluation needs.
+
+    ``diagram`` and ``logs`` are set once the builder is done; the rest exists while the
+    spec's hooks run (``add_visuals``, ``shape_force`` see the handles being built).
+    """
+
+    spec: ExperimentSpec
+    scenario: Scenario
+    station: Station
+    controller: LeafSystem
+    monitor: SafetyMonitor
+    task: TaskTrajectories
+    X_WK: RigidTransform
+    force_directions: np.ndarray
+    q0: np.ndarray
+    diagram: Diagram | None = None
+    logs: Logs = field(default_factory=Logs)
+
+    def tcp_in_task_frame(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """TCP rotations R_KT (N, 3, 3) and positions p_K (N, 3) in K for logged
+        positions q (N, 6) of the robot."""
+        plant, robot, tcp = self.station.plant, self.station.rx90b, self.station.tcp_frame
+        context = plant.CreateDefaultContext()
+        X_KW = self.X_WK.inverse()
+        R_KW = X_KW.rotation().matrix()
+        R, p = np.empty((len(q), 3, 3)), np.empty((len(q), 3))
+        for i, qi in enumerate(q):
+            plant.SetPositions(context, robot, qi)
+            X_WT = tcp.CalcPoseInWorld(context)
+            R[i] = R_KW @ X_WT.rotation().matrix()
+            p[i] = X_KW.multiply(X_WT.translation())
+        return R, p
+
+    def forces_along_axes(self, wrench_world: np.ndarray) -> np.ndarray:
+        """f_i = d_i . F in K for logged F/T wrenches [f; tau] in world (N, 6) -> (N, m)."""
+        R_KW = self.X_WK.rotation().inverse().matrix()
+        return (self.force_directions @ (R_KW @ wrench_world[:, :3].T)).T
+
+
+class ExperimentRun(NamedTuple):
+    """What ``run`` returns: the metrics.json dict, the log arrays and the handles."""
+
+    metrics: dict[str, Any]
+    log: dict[str, np.ndarray]
+    handles: ExperimentDiagram
