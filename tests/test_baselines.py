@@ -22,18 +22,20 @@ import pytest
 from pydrake.trajectories import PiecewisePolynomial
 
 from ns_drake.config.scenario import load_scenario
-from ns_drake.control import factory, projections
-from ns_drake.control.baselines import (
+from ns_drake.control import (
     AdmittanceController,
     FisherMujtabaController,
+    NullSpaceController,
     RaibertCraigController,
     TactileMotionController,
+    TaskSetup,
     admittance_defaults,
     closed_loop_coupling,
+    factory,
+    projections,
     split_coupling,
     task_jacobians,
 )
-from ns_drake.control.null_space import NullSpaceController
 from ns_drake.experiments import contact as contact_experiment
 from ns_drake.experiments.contact import (
     CONTACT_FORCE_DIRECTIONS,
@@ -120,28 +122,19 @@ def test_factory_builds_every_kind(flat_station):
         )
         assert type(c) is cls
         assert c.num_force_axes == 1
+    station_parts = (station.plant, station.rx90b, station.tcp_frame, X_WK)  # of the setup
     with pytest.raises(ValueError, match="kind"):
         factory.make_controller(
             "pid",
-            plant=station.plant,
-            robot=station.rx90b,
-            tcp_frame=station.tcp_frame,
-            X_WK=X_WK,
-            position_axes=CONTACT_POSITION_AXES,
-            force_directions=CONTACT_FORCE_DIRECTIONS,
-            config=scenario.controller,
+            TaskSetup(*station_parts, CONTACT_POSITION_AXES, CONTACT_FORCE_DIRECTIONS),
+            scenario.controller,
         )
     # A force direction on a position row cannot be split by Sigma_x / Sigma_f.
     with pytest.raises(ValueError, match="position row"):
         factory.make_controller(
             "raibert_craig",
-            plant=station.plant,
-            robot=station.rx90b,
-            tcp_frame=station.tcp_frame,
-            X_WK=X_WK,
-            position_axes=(0, 1, 2, 3, 4),
-            force_directions=((1.0, 0.0, -1.0),),
-            config=scenario.controller,
+            TaskSetup(*station_parts, (0, 1, 2, 3, 4), ((1.0, 0.0, -1.0),)),
+            scenario.controller,
         )
 
 
@@ -164,16 +157,8 @@ def test_one_update_splits_the_rows_as_each_law_says(axes_name, flat_station):
     f_W = np.linalg.inv(X_WK.rotation().inverse().matrix()) @ (D.T @ np.full(m, 15.0))
     crosstalk, along = {}, {}
     for kind in factory.KINDS:
-        c = factory.make_controller(
-            kind,
-            plant=station.plant,
-            robot=station.rx90b,
-            tcp_frame=station.tcp_frame,
-            X_WK=X_WK,
-            position_axes=axes,
-            force_directions=dirs,
-            config=config,
-        )
+        setup = TaskSetup(station.plant, station.rx90b, station.tcp_frame, X_WK, axes, dirs)
+        c = factory.make_controller(kind, setup, config)
         R_WT, p_WT, J_W = c._kinematics(q)
         fstate = np.zeros(c._out_force.size)
         fstate[:m] = 15.0  # filtered force, in contact on every axis

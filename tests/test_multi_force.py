@@ -17,9 +17,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.trajectories import PiecewisePolynomial
 
 from ns_drake.config.scenario import load_scenario
-from ns_drake.control.base import ControlGains
+from ns_drake.control import ControlGains, NullSpaceController, TaskSetup
 from ns_drake.control.force_loop_model import force_step_response, step_measures
-from ns_drake.control.null_space import NullSpaceController
 from ns_drake.experiments import knee as knee_experiment
 from ns_drake.experiments.contact import TOOL_DOWN
 from ns_drake.experiments.tasks import TaskTrajectories
@@ -43,13 +42,15 @@ def _corner_run(coupling: str):
     X_WK = RigidTransform(np.asarray(scenario.environment.position_m))
     controller = builder.AddSystem(
         NullSpaceController(
-            plant=station.plant,
-            robot=station.rx90b,
-            tcp_frame=station.tcp_frame,
-            X_WK=X_WK,
-            position_axes=(0, 1, 2),
-            force_directions=((-1, 0, 0), (0, -1, 0), (0, 0, -1)),
-            gains=ControlGains.from_config(scenario.controller),
+            TaskSetup(
+                station.plant,
+                station.rx90b,
+                station.tcp_frame,
+                X_WK,
+                position_axes=(0, 1, 2),
+                force_directions=((-1, 0, 0), (0, -1, 0), (0, 0, -1)),
+            ),
+            ControlGains.from_config(scenario.controller),
             coupling=coupling,
         )
     )

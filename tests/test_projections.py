@@ -25,13 +25,17 @@ from ns_drake.control.projections import (
     complement_selection,
     damped_pinv,
     fisher_mujtaba_coupling,
+    force_jacobian_transpose,
     force_priority_coupling,
     kinematic_flexibility,
+    kinematic_flexibility_matrix,
     null_space_cartesian_coupling,
     null_space_joint_coupling,
     null_space_projector,
     pinv,
     selection_matrix,
+    solve_axes_together,
+    transpose_flexibility,
 )
 
 EPS = np.finfo(float).eps
@@ -292,6 +296,47 @@ def test_kinematic_flexibility_planar_3r_hand_computed():
     assert kinematic_flexibility(J_p, N_x, n_d) == pytest.approx(1 / 3, abs=1e-14)
     # Without a position task (N = I) k_n is just |J_p^T n|^2 = 9.
     assert kinematic_flexibility(J_p, np.eye(3), np.array([1.0, 0.0])) == pytest.approx(9.0)
+
+
+@pytest.mark.parametrize("axes", AXES_CASES, ids=AXES_IDS)
+@pytest.mark.parametrize("seed", SEEDS)
+def test_flexibility_matrix_holds_every_axis_k_n_and_the_cross_terms(seed, axes):
+    """The controllers' all-axes form of eq. 10/22 agrees with the per-axis function.
+
+    Why: the laws compute k_i as the diagonal of G = (J_p^T D^T)^T N J_p^T D^T and the
+    Fisher-Mujtaba k_i as |J_p^T d_i|^2; a wrong transpose or row picked in either would
+    give another axis's flexibility, which these closed forms catch.
+    """
+    J = _jacobian("realistic", seed, axes)
+    rng = np.random.default_rng(200 + seed)
+    D = rng.standard_normal((3, 3))
+    D /= np.linalg.norm(D, axis=1, keepdims=True)
+    JpD = force_jacobian_transpose(J, D)
+    np.testing.assert_allclose(JpD, J[3:].T @ D.T, rtol=0, atol=1e-15)
+    N = null_space_projector(J[list(axes)])
+    G = kinematic_flexibility_matrix(JpD, N @ JpD)
+    scale = np.abs(J[3:]).max() ** 2
+    for i in range(3):
+        k_i = kinematic_flexibility(J[3:], N, D[i])
+        assert G[i, i] == pytest.approx(k_i, rel=1e-10, abs=1e-12 * scale)
+        for j in range(3):  # off-diagonal: d_i^T J_p N J_p^T d_j, symmetric
+            assert G[i, j] == pytest.approx((N @ JpD[:, i]) @ (N @ JpD[:, j]), abs=1e-12 * scale)
+    # With N = I the diagonal is |J_p^T d_i|^2 (eq. 10 without a position task).
+    free = transpose_flexibility(JpD)
+    for i in range(3):
+        k_free = kinematic_flexibility(J[3:], np.eye(6), D[i])
+        assert free[i] == pytest.approx(k_free, rel=1e-12)
+
+
+def test_solve_axes_together_compensates_the_cross_terms():
+    """(G + k_min I) x = b: with k_min = 0 the cross terms are undone exactly."""
+    G = np.array([[2.0, 0.5, 0.0], [0.5, 1.0, 0.25], [0.0, 0.25, 3.0]])
+    b = np.array([1.0, -2.0, 0.5])
+    np.testing.assert_allclose(G @ solve_axes_together(G, b, 0.0), b, atol=1e-14)
+    x = solve_axes_together(G, b, 0.1)
+    np.testing.assert_allclose((G + 0.1 * np.eye(3)) @ x, b, atol=1e-14)
+    # A rank-deficient G stays solvable with the floor.
+    assert np.all(np.isfinite(solve_axes_together(np.ones((2, 2)), np.ones(2), 1e-4)))
 
 
 # ----------------------------------------------------------------------------- eq. 32-38

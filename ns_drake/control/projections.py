@@ -13,8 +13,12 @@ kappa = 1e3 where damping starts (``pinv``), ample for control. Near a singulari
 damping term ``lambda^2 I`` is added to the Gram matrix (damped least squares), which
 keeps every output finite and bounded by ``|x| / sigma_min``.
 
-The functions on the controllers' hot path are compiled with numba when it is installed
-(``ns_drake.control._jit``); they are plain numpy otherwise, with the same results.
+The functions on the controllers' hot path (``pinv``, ``null_space``,
+``force_jacobian_transpose``, ``kinematic_flexibility_matrix``, ``transpose_flexibility``,
+``solve_axes_together``) are compiled with numba when it is installed (``ns_drake._jit``);
+they are plain numpy otherwise, with the same results. A force axis is a unit push
+direction d_i in the task frame, the rows of ``D`` (m x 3); J = [J_w; J_p] is a spatial
+Jacobian [w; v].
 """
 
 from __future__ import annotations
@@ -30,8 +34,13 @@ __all__ = [
     "complement_selection",
     "pinv",
     "damped_pinv",
+    "null_space",
     "null_space_projector",
+    "force_jacobian_transpose",
     "kinematic_flexibility",
+    "kinematic_flexibility_matrix",
+    "transpose_flexibility",
+    "solve_axes_together",
     "fisher_mujtaba_coupling",
     "null_space_cartesian_coupling",
     "null_space_joint_coupling",
@@ -140,7 +149,8 @@ def pinv(J: np.ndarray, sigma_min: float = 1e-3, damping_max: float = 0.05) -> n
 
 
 @jit
-def _null_space(J: np.ndarray, J_pinv: np.ndarray) -> np.ndarray:
+def null_space(J: np.ndarray, J_pinv: np.ndarray) -> np.ndarray:
+    """``N = I - J^# J`` (eq. 4) from a pseudo-inverse already at hand (the hot path)."""
     return np.eye(J.shape[1]) - J_pinv @ J
 
 
@@ -149,7 +159,17 @@ def null_space_projector(J: np.ndarray, J_pinv: np.ndarray | None = None) -> np.
     J = np.ascontiguousarray(J, dtype=float)
     if J_pinv is None:
         J_pinv = pinv(J)
-    return _null_space(J, np.ascontiguousarray(J_pinv, dtype=float))
+    return null_space(J, np.ascontiguousarray(J_pinv, dtype=float))
+
+
+@jit
+def force_jacobian_transpose(J: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """``(S_f J)^T = J_p^T D^T`` (eq. 3 with the force rows S_f J = D J_p), n x m.
+
+    Column i, J_p^T d_i, is the joint motion that moves the tool along d_i fastest; the
+    null-space law projects it with N_x (eq. 18/21), Fisher-Mujtaba uses it as it is.
+    """
+    return np.ascontiguousarray(J[3:].T) @ np.ascontiguousarray(D.T)
 
 
 def kinematic_flexibility(J_p: np.ndarray, N: np.ndarray, n_f: np.ndarray) -> float:
@@ -157,9 +177,37 @@ def kinematic_flexibility(J_p: np.ndarray, N: np.ndarray, n_f: np.ndarray) -> fl
 
     It measures how much Cartesian motion along ``n_f`` the null space can still produce;
     it vanishes where the null space cannot move the contact point along the force.
+    ``kinematic_flexibility_matrix`` gives every axis and the cross terms at once.
     """
     g = J_p.T @ n_f
     return float(g @ N @ g)
+
+
+@jit
+def kinematic_flexibility_matrix(JpD: np.ndarray, NJpD: np.ndarray) -> np.ndarray:
+    """``G_ij = d_i^T J_p N J_p^T d_j`` from J_p^T D^T and N J_p^T D^T (eq. 10/22).
+
+    Its diagonal holds the k_i of eq. 22, one per force axis; the off-diagonal terms are
+    how far the null-space motion meant for axis j moves the tool along d_i.
+    """
+    return JpD.T @ NJpD
+
+
+@jit
+def transpose_flexibility(JpD: np.ndarray) -> np.ndarray:
+    """``k_i = d_i^T J_p J_p^T d_i = |J_p^T d_i|^2``: eq. 10 with N = I, one per column."""
+    return np.sum(JpD * JpD, axis=0)
+
+
+@jit
+def solve_axes_together(G: np.ndarray, demand: np.ndarray, k_min: float) -> np.ndarray:
+    """``xdot_f`` with ``(G + k_min I) xdot_f = demand``: the force axes solved together.
+
+    Beyond the paper (its eq. 23 divides each axis by its own k_i = G_ii): the cross terms
+    of G are compensated, so the motion meant for one axis does not push along another;
+    ``k_min`` keeps the solve finite where G loses rank.
+    """
+    return np.linalg.solve(G + k_min * np.eye(G.shape[0]), demand)
 
 
 def fisher_mujtaba_coupling(
@@ -172,26 +220,28 @@ def fisher_mujtaba_coupling(
     return float(a @ b)
 
 
+def _null_space_split(J, S_x, xdot_x, xdot_f) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """J_x, and the joint velocities of eq. 33: J_x^# xdot_x and N_x J^T xdot_f."""
+    Jx = S_x @ J
+    Jx_pinv = pinv(Jx)
+    N_x = null_space_projector(Jx, Jx_pinv)
+    return Jx, Jx_pinv @ xdot_x, N_x @ (J.T @ xdot_f)
+
+
 def null_space_cartesian_coupling(
     J: np.ndarray, S_x: np.ndarray, xdot_x: np.ndarray, xdot_f: np.ndarray
 ) -> float:
     """Dot product of eq. 34 for the null-space split of eq. 33; zero by construction."""
-    Jx = S_x @ J
-    Jx_pinv = pinv(Jx)
-    N_x = null_space_projector(Jx, Jx_pinv)
-    a = Jx @ (Jx_pinv @ xdot_x)
-    b = Jx @ (N_x @ (J.T @ xdot_f))
-    return float(a @ b)
+    Jx, qdot_x, qdot_f = _null_space_split(J, S_x, xdot_x, xdot_f)
+    return float((Jx @ qdot_x) @ (Jx @ qdot_f))
 
 
 def null_space_joint_coupling(
     J: np.ndarray, S_x: np.ndarray, xdot_x: np.ndarray, xdot_f: np.ndarray
 ) -> float:
     """Dot product of eq. 35: joint velocities of the position and the force loop."""
-    Jx = S_x @ J
-    Jx_pinv = pinv(Jx)
-    N_x = null_space_projector(Jx, Jx_pinv)
-    return float((Jx_pinv @ xdot_x) @ (N_x @ (J.T @ xdot_f)))
+    _, qdot_x, qdot_f = _null_space_split(J, S_x, xdot_x, xdot_f)
+    return float(qdot_x @ qdot_f)
 
 
 def force_priority_coupling(

@@ -1,1 +1,48 @@
-"""The control laws, one module each, on the shared TaskSpaceController skeleton."""
+"""The control laws, one module each, on the shared ``TaskSpaceController`` skeleton.
+
+==================  =====================================================================
+module              law
+==================  =====================================================================
+``null_space``      eq. 15-25: position priority (eq. 18/33) or force priority (eq.
+                    36-37); force axes per k_i (eq. 22-23) or solved together
+``raibert_craig``   eq. 1 on velocity level (J^# of the full Jacobian)
+``fisher_mujtaba``  eq. 3 / 30 (reduced Jacobians, the transpose for the force rows)
+``tactile_motion``  eq. 14 (Schuetz et al.): the null-space law with a zero target
+``admittance``      a virtual mass-damper-spring per force axis, mapped like eq. 1
+==================  =====================================================================
+
+Adding a law
+------------
+1. One file ``ns_drake/control/laws/my_law.py`` with
+
+   * a compiled kernel with the shared signature that calls the shared head and tail
+     and in between says only how the two loops reach the joints::
+
+         @jit
+         def my_law_step(C, J_W, R_WT, p_WT, R_W0, x_d, xdot_d, f_W, f_d, fdot_d,
+                         cmd, fstate, out):
+             hd = head(C, J_W, R_WT, p_WT, R_W0, x_d, xdot_d, f_W, f_d, fdot_d, fstate)
+             qdot_x = ...  # position loop, e.g. proj.pinv(J_x) @ hd.xdot_task[C.rows]
+             qdot_n = ...  # force loop, from hd.weight * hd.v_des along the rows of C.D
+             tail(C, hd, qdot_x, qdot_n, k, xdot_pt, cmd, fstate, out)
+
+     ``hd`` (``kernel.Head``) holds J in K, the task velocity and error, the filtered
+     force, its error and integral, the eq. 25 weight and the eq. 16 demand v_des;
+     ``C`` (``kernel.Constants``) the gains by name, the task frame, the push
+     directions, the joint limits and ``C.law``, the law's options; ``k`` and
+     ``xdot_pt`` (per force axis) go to the diagnostics;
+   * its LeafSystem, ``class MyLawController(TaskSpaceController)`` with a docstring
+     (the base class adds the ``.. pydrake_system::`` port block to it) and
+     ``_law = staticmethod(my_law_step)``; if the law has options, an
+     ``__init__(self, setup, gains, *, my_option=..., **common)`` that passes
+     ``options=MyOptions(...)`` (a NamedTuple, read as ``C.law.my_option``) to
+     ``TaskSpaceController.__init__``, and ``CONFIG_OPTIONS = {"my_option": "<field of
+     the scenario's controller section>"}``.
+
+2. One line in ``CONTROLLERS`` of ``ns_drake/control/factory.py``:
+   ``"my_law": MyLawController,``. ``KINDS`` and ``make_controller`` follow from it.
+
+The scenario lists the names ``controller.kind`` accepts itself (``ns_drake.config``
+sits below the controllers and cannot import them), so the new name goes into that
+choice too.
+"""

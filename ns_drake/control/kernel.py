@@ -1,0 +1,277 @@
+"""The compiled pieces every control law shares: its constants, its head and its tail.
+
+A law's kernel is one jitted function ``step(C, <update inputs>, out)`` that reads::
+
+    hd = head(C, J_W, R_WT, p_WT, R_W0, x_d, xdot_d, f_W, f_d, fdot_d, fstate)
+    qdot_x, qdot_n, k, xdot_pt = <the law's own split, from hd>
+    tail(C, hd, qdot_x, qdot_n, k, xdot_pt, cmd, fstate, out)
+
+``head`` is the part no law changes: the TCP Jacobian in the task frame K, the
+closed-loop task velocity and its error, and the force loop of eq. 15/16/25 (PT1 filter,
+error, guarded integral, fade, the target dynamics as a velocity ``v_des`` along each
+push direction d_i). ``tail`` filters the force-driven joint velocity, scales both to the
+joint speed limits, integrates the position command and writes the state and the
+diagnostics. The law in between decides only how the two loops reach the joints, which
+is what the paper compares.
+
+``C`` (``Constants``) is one typed structure built once per controller: the gains by
+name, the task frame and push directions, the robot's joint limits and the law's own
+options (``C.law``, a NamedTuple each law defines). Numba takes NamedTuples as arguments
+and caches the compiled code (``cache=True``), so every worker process loads it instead
+of compiling it again.
+
+Spatial velocities are [w; v] in K; a force axis is a unit push direction d_i in K (the
+rows of ``C.D``), its force f_i = d_i . F with F the force the tool applies to the
+environment.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ns_drake._jit import jit
+from ns_drake.control.gains import ControlGains
+from ns_drake.control.task import TaskSetup
+
+
+class Constants(NamedTuple):
+    """What a law's kernel reads besides the update's inputs; fixed after construction."""
+
+    c: float  # PT2 stiffness [N/m] (eq. 19).
+    d: float  # PT2 damping [-].
+    T: float  # PT2 time constant [s].
+    alpha_force: float  # PT1 factor of the measured force, 1 - exp(-h / tau).
+    alpha_null: float  # PT1 factor of the force-driven joint velocity.
+    k_p: float  # Position feedback of the task [1/s].
+    k_o: float  # Attitude feedback [1/s].
+    k_n_min: float  # Floor on k_i (eq. 22).
+    integral_limit: float  # Anti-windup clamp [N s].
+    threshold: float  # Contact threshold of eq. 25 [N].
+    v_approach: float  # Speed cap along an axis out of contact [m/s].
+    h: float  # Update period [s].
+    R_KW: np.ndarray  # Task frame K: rotation from world, ...
+    R_WK: np.ndarray  # ... its inverse ...
+    p_WK: np.ndarray  # noqa: N815 (... and its origin in world; monogram notation)
+    rows: np.ndarray  # Position rows of [w; v] in K (S_x of eq. 17), int64.
+    D: np.ndarray  # Unit push directions d_i in K, (m, 3).
+    v_max: np.ndarray  # The robot's joint speed limits times joint_speed_fraction.
+    q_lo: np.ndarray  # The robot's joint position limits.
+    q_hi: np.ndarray
+    law: tuple  # The law's own options (a NamedTuple of its own; () for none).
+
+
+def pt1_factor(tau: float, h: float) -> float:
+    """The factor of a discrete PT1 with time constant ``tau`` at period ``h`` (1: none)."""
+    return 1.0 if tau <= 0 else float(1.0 - np.exp(-h / tau))
+
+
+def make_constants(
+    setup: TaskSetup, gains: ControlGains, rate_hz: float, law: tuple = ()
+) -> Constants:
+    """The kernel's constants for ``setup`` and ``gains`` at ``rate_hz``."""
+    h = 1.0 / rate_hz
+    plant, robot = setup.plant, setup.robot
+    R_KW = setup.X_WK.rotation().inverse().matrix()
+    return Constants(
+        c=gains.c,
+        d=gains.d,
+        T=gains.T,
+        alpha_force=pt1_factor(gains.force_filter_s, h),
+        alpha_null=pt1_factor(gains.null_space_filter_s, h),
+        k_p=gains.position_gain,
+        k_o=gains.orientation_gain,
+        k_n_min=gains.k_n_min,
+        integral_limit=gains.integral_limit_ns,
+        threshold=gains.contact_threshold_n,
+        v_approach=gains.approach_speed_m_s,
+        h=h,
+        R_KW=np.ascontiguousarray(R_KW),
+        R_WK=np.ascontiguousarray(setup.X_WK.rotation().matrix()),
+        p_WK=np.array(setup.X_WK.translation()),
+        rows=np.array(setup.position_axes, dtype=np.int64),
+        D=setup.push_directions(),
+        v_max=gains.joint_speed_fraction
+        * plant.GetVelocitiesFromArray(robot, plant.GetVelocityUpperLimits()),
+        q_lo=plant.GetPositionsFromArray(robot, plant.GetPositionLowerLimits()),
+        q_hi=plant.GetPositionsFromArray(robot, plant.GetPositionUpperLimits()),
+        law=law,
+    )
+
+
+class Buffers(NamedTuple):
+    """Where a kernel writes the update (copied into the Context right after)."""
+
+    cmd: np.ndarray  # [q_cmd; qdot_cmd]
+    force: np.ndarray  # [f_filtered (m); integral of df (m); qdot_n filtered (n); own]
+    diag: np.ndarray  # The diagnostics vector (TaskSpaceController.diagnostics_layout).
+
+
+class Head(NamedTuple):
+    """What ``head`` hands a law: the task in K and the force demand per axis."""
+
+    J: np.ndarray  # TCP Jacobian [J_w; J_p] in K, 6 x n.
+    xdot_task: np.ndarray  # Closed-loop task velocity [w; v] in K.
+    e: np.ndarray  # Task error [rotation; position] in K.
+    f_filt: np.ndarray  # PT1-filtered measured force per axis.
+    df: np.ndarray  # f_d - f_filt (eq. 15).
+    integral: np.ndarray  # Guarded integral of df.
+    weight: np.ndarray  # eq. 25 fade per axis, in [0, 1].
+    v_des: np.ndarray  # eq. 16 target dynamics as a velocity along d_i.
+
+
+# -------------------------------------------------------------------- the pieces
+
+
+@jit
+def rotation_log(R: np.ndarray) -> np.ndarray:
+    """Rotation vector of R (axis * angle), exact for angles below pi."""
+    c = min(max((R[0, 0] + R[1, 1] + R[2, 2] - 1.0) * 0.5, -1.0), 1.0)
+    w = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    angle = np.arccos(c)
+    s = np.sin(angle)
+    if s < 1e-9:
+        return w
+    return w * (angle / s)
+
+
+@jit
+def rotation_exp(theta: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a rotation vector (Rodrigues)."""
+    angle = np.sqrt(theta[0] ** 2 + theta[1] ** 2 + theta[2] ** 2)
+    if angle < 1e-12:
+        return np.eye(3)
+    k = theta / angle
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
+
+
+@jit
+def jacobian_in_task_frame(J_W: np.ndarray, R_KW: np.ndarray) -> np.ndarray:
+    """[J_w; J_p] re-expressed from world in K."""
+    J = np.empty_like(J_W)
+    J[:3] = R_KW @ J_W[:3]
+    J[3:] = R_KW @ J_W[3:]
+    return J
+
+
+@jit
+def task_velocity(C, R_WT, p_WT, R_W0, x_d, xdot_d):
+    """Closed-loop task velocity [w; v] in K and the task error [rotation; position].
+
+    x_d = [theta; p]: theta rotates the start attitude R_W0 (in K), p the TCP in K.
+    """
+    R_Wd = rotation_exp(C.R_WK @ x_d[:3]) @ R_W0
+    e = np.empty(6)
+    e[:3] = C.R_KW @ rotation_log(R_Wd @ R_WT.T)
+    e[3:] = x_d[3:] - C.R_KW @ (p_WT - C.p_WK)
+    xdot = xdot_d.copy()
+    xdot[:3] += C.k_o * e[:3]
+    xdot[3:] += C.k_p * e[3:]
+    return xdot, e
+
+
+@jit
+def force_demand(C, f_meas, f_prev, i_prev, f_d, fdot_d):
+    """The force loop shared by the laws: returns (f_filt, df, integral, weight, v_des).
+
+    PT1 filter of the measured force, error (eq. 15), integral (Context state, frozen out
+    of contact and clamped), the eq. 25 fade of an axis with nothing to do (desired and
+    measured force both below the threshold), and the eq. 16 target dynamics expressed
+    as the velocity along d_i that a spring of stiffness c needs (v_des = fdot / c),
+    capped at the approach speed while an axis is out of contact.
+    """
+    f_filt = f_prev + C.alpha_force * (f_meas - f_prev)
+    df = f_d - f_filt
+    # |f|: a shear axis (knee) may carry either sign; a push axis reads ~0 out of contact.
+    in_contact = np.abs(f_filt) >= C.threshold
+    integral = np.where(in_contact, i_prev + C.h * df, i_prev)
+    integral = np.minimum(np.maximum(integral, -C.integral_limit), C.integral_limit)
+    level = np.maximum(np.abs(f_d), np.abs(f_filt)) / max(C.threshold, 1e-9)
+    s = np.minimum(np.maximum(level, 0.0), 1.0)
+    weight = s * s * (3.0 - 2.0 * s)
+    T = C.T
+    v_des = (fdot_d + (2.0 * C.d / T) * df + integral / (T * T)) / C.c
+    v_cap = np.minimum(np.maximum(v_des, -C.v_approach), C.v_approach)
+    v_des = np.where(in_contact, v_des, v_cap)
+    return f_filt, df, integral, weight, v_des
+
+
+@jit
+def finish(C, qdot_x, qdot_n, qn_prev, q_prev):
+    """Filters the force-driven part, scales to the speed limits, integrates.
+
+    Returns (q_cmd, qdot, qdot_n_filtered, scale). All joints are scaled together, so the
+    direction of motion (and with it the decoupling) is kept.
+    """
+    qdot_n_f = qn_prev + C.alpha_null * (qdot_n - qn_prev)
+    qdot = qdot_x + qdot_n_f
+    worst = np.max(np.abs(qdot) / C.v_max)
+    scale = 1.0 if worst <= 1.0 else 1.0 / worst
+    qdot = qdot * scale
+    q_cmd = np.minimum(np.maximum(q_prev + C.h * qdot, C.q_lo), C.q_hi)
+    return q_cmd, qdot, qdot_n_f, scale
+
+
+@jit
+def write_diagnostics(out, f_filt, df, integral, k, xdot_pt, weight, e, qdot_x, qdot_n, scale):
+    """Fills the diagnostics vector in the layout of ``TaskSpaceController``."""
+    m, n = f_filt.shape[0], qdot_x.shape[0]
+    out[0:m] = f_filt
+    out[m : 2 * m] = df
+    out[2 * m : 3 * m] = integral
+    out[3 * m : 4 * m] = k
+    out[4 * m : 5 * m] = xdot_pt
+    out[5 * m : 6 * m] = weight
+    out[6 * m : 6 * m + 6] = e
+    out[6 * m + 6 : 6 * m + 6 + n] = qdot_x
+    out[6 * m + 6 + n : 6 * m + 6 + 2 * n] = qdot_n
+    out[6 * m + 6 + 2 * n] = scale
+
+
+# -------------------------------------------------------------------- head and tail
+
+
+@jit
+def head(C, J_W, R_WT, p_WT, R_W0, x_d, xdot_d, f_W, f_d, fdot_d, fstate) -> Head:
+    """The start of every update: the task in K and the force demand (see module doc)."""
+    m = C.D.shape[0]
+    J = jacobian_in_task_frame(J_W, C.R_KW)
+    xdot_task, e = task_velocity(C, R_WT, p_WT, R_W0, x_d, xdot_d)
+    f_meas = C.D @ (C.R_KW @ f_W)  # f_i = d_i . F
+    f_filt, df, integral, weight, v_des = force_demand(
+        C, f_meas, fstate[:m], fstate[m : 2 * m], f_d, fdot_d
+    )
+    return Head(J, xdot_task, e, f_filt, df, integral, weight, v_des)
+
+
+@jit
+def tail(C, hd, qdot_x, qdot_n, k, xdot_pt, cmd, fstate, out) -> None:
+    """The end of every update: speed limits, integration, state and diagnostics.
+
+    ``qdot_x``/``qdot_n`` are the position- and force-driven joint velocities of the
+    law, ``k`` its per-axis flexibility and ``xdot_pt`` the position loop's motion along
+    each d_i (both reported). A law with its own state writes it after this, behind
+    ``out.force[2 m + n:]``.
+    """
+    n, m = qdot_x.shape[0], C.D.shape[0]
+    q_cmd, qdot, qdot_n_f, scale = finish(C, qdot_x, qdot_n, fstate[2 * m : 2 * m + n], cmd[:n])
+    out.cmd[:n] = q_cmd
+    out.cmd[n:] = qdot
+    out.force[:m] = hd.f_filt
+    out.force[m : 2 * m] = hd.integral
+    out.force[2 * m : 2 * m + n] = qdot_n_f
+    write_diagnostics(
+        out.diag,
+        hd.f_filt,
+        hd.df,
+        hd.integral,
+        k,
+        xdot_pt,
+        hd.weight,
+        hd.e,
+        qdot_x,
+        qdot_n_f,
+        scale,
+    )

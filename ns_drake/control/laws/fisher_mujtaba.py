@@ -1,0 +1,82 @@
+"""Hybrid control with the reduced Jacobians of Fisher and Mujtaba (eq. 3 / eq. 30).
+
+qdot = (S_x J)^# xdot_x + (S_f J)^T xdot_f, whose force part moves the position rows
+(eq. 31-32): the coupling the null-space split removes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ns_drake._jit import jit
+from ns_drake.control import projections as proj
+from ns_drake.control.gains import ControlGains
+from ns_drake.control.kernel import head, tail
+from ns_drake.control.laws.null_space import law_options, position_task
+from ns_drake.control.system import TaskSpaceController
+from ns_drake.control.task import TaskSetup
+
+
+@jit
+def fisher_mujtaba_step(C, J_W, R_WT, p_WT, R_W0, x_d, xdot_d, f_W, f_d, fdot_d, cmd, fstate, out):
+    """One update of eq. 30, qdot = (S_x J)^# xdot_x + (S_f J)^T xdot_f, no null space."""
+    hd = head(C, J_W, R_WT, p_WT, R_W0, x_d, xdot_d, f_W, f_d, fdot_d, fstate)
+    _, _, qdot_x = position_task(hd.J, hd.xdot_task, C.rows)
+    JpD = proj.force_jacobian_transpose(hd.J, C.D)  # (S_f J)^T = J_p^T D^T
+    # k_i = d_i^T J_p J_p^T d_i: the motion along d_i per unit of xdot_f,i through the
+    # transpose (eq. 10 with N = I). Dividing by it gives the force loop the same PT2 as
+    # the null-space law along its own axis; what it does to the position rows (eq. 31)
+    # and to the other force axes is left alone, which is the scheme's coupling (eq. 32).
+    k = np.maximum(proj.transpose_flexibility(JpD), C.k_n_min)
+    xdot_pt = JpD.T @ qdot_x  # the position loop's motion along each d_i, compensated
+    demand = hd.weight * (hd.v_des - xdot_pt)
+    if C.law.full_coupling and k.shape[0] > 1:
+        # The option the null-space law has: solve the axes together through
+        # G0 = D J_p J_p^T D^T (diagonal: the k_i), so that one axis's velocity does not
+        # push along another. The coupling into the position rows (eq. 31) stays.
+        xdot_f = proj.solve_axes_together(JpD.T @ JpD, demand, C.k_n_min)
+    else:
+        xdot_f = demand / k
+    tail(C, hd, qdot_x, JpD @ xdot_f, k, xdot_pt, cmd, fstate, out)  # eq. 30
+
+
+class FisherMujtabaController(TaskSpaceController):
+    """Hybrid control with the reduced Jacobians of Fisher and Mujtaba (eq. 3 / eq. 30).
+
+    Ports as ``TaskSpaceController``. The law (eq. 30)::
+
+        qdot = (S_x J)^# xdot_x + (S_f J)^T xdot_f,   (S_f J)^T = J_p^T D^T,
+        xdot_f,i = w_i (v_des,i - xdot_pt,i) / k_i,   k_i = d_i^T J_p J_p^T d_i,
+
+    the identity-weighted pseudo-inverse (eq. 2) for the position rows and the transposed
+    force-selected Jacobian for the force rows, with no null-space filter. xdot_f is
+    scaled so that each axis's own motion along d_i is the eq. 16 demand v_des,i of
+    ``force_demand`` (k_i is eq. 10 with N = I; xdot_pt,i = d_i^T J_p (S_x J)^# xdot_x is
+    the position loop's motion along d_i, compensated as in eq. 19). What the force
+    term does to the position rows, S_x J (S_f J)^T xdot_f (eq. 31), is not removed: the
+    dot product of eq. 32 is non-zero, and the position loop's feedback has to reject
+    the disturbance after the fact.
+
+    With several force axes the per-axis k_i leave the cross terms d_j^T J_p J_p^T d_i
+    (i != j) of the transpose uncompensated; on the knee task that drives the forces
+    apart until the safety monitor stops the run (measured: 100 N at 5.2-7.1 s for all
+    six gain sets of scripts/compare_controllers.py). ``coupling="full"`` solves the
+    axes together (the same option as ``NullSpaceController``'s), which isolates the
+    coupling of eq. 31-32 into the position rows.
+    """
+
+    _law = staticmethod(fisher_mujtaba_step)
+    CONFIG_OPTIONS = {"coupling": "force_coupling"}
+
+    def __init__(
+        self, setup: TaskSetup, gains: ControlGains, *, coupling: str = "diagonal", **common: float
+    ) -> None:
+        """
+        Args:
+            setup, gains: see ``TaskSetup`` and ``ControlGains``.
+            coupling: "diagonal" (each axis on its own k_i, as eq. 30 is usually
+                scaled) or "full" (the force axes solved together).
+            common: ``rate_hz``, ``max_force_n``, ``stop_ramp_s`` of TaskSpaceController.
+        """
+        super().__init__(setup, gains, options=law_options(coupling=coupling), **common)
+        self.coupling = coupling

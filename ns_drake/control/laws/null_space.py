@@ -1,0 +1,140 @@
+"""Null-space divided compliant control (Wilhelm et al. 2019, eq. 15-25 and 33-37).
+
+One law serves both of the paper's controllers, since the contact controller is the
+multi-force controller with a single force axis:
+
+* **contact control** (eq. 15-19): the position task holds the attitude and follows two
+  translations in the plane of an unknown surface (five task rows; on a 6-DOF arm this
+  leaves exactly a one-dimensional null space, the paper's "virtual redundancy"), and the
+  normal force is regulated in that null space;
+* **multi-force control** (eq. 20-25): the position task is the knee's three rotations
+  (flexion follows a trajectory, the other two are held: the paper's "any attitude
+  control"), and three force axes are regulated in the remaining three-dimensional null
+  space, each with its own kinematic flexibility k_i (eq. 22) and its own PT2 (eq. 23);
+* **priority** ``position`` (eq. 18/33): forces act through N_x, so they never disturb the
+  position task; ``force`` (eq. 36-37): the position task is filtered by N_f instead.
+
+A force axis is a unit "push" direction d_i in the task frame K; moving the tool along
+d_i increases f_i, so with the environment's stiffness c the law of eq. 19 reads, per
+axis,
+
+    xdot_f,i = (fdot_d,i + 2d/T df_i + 1/T^2 int df_i - c xdot_pt,i) / (c k_i)
+    qdot     = J_x^# xdot_t + N_x J_p^T D xdot_f,
+
+which is the paper's eq. 19 with its force direction n_f = -d (force *on* the tool) and
+the two minus signs of eq. 18/19 absorbed. k_i = d_i^T J_p N_x J_p^T d_i (eq. 10/22) and
+xdot_pt,i = d_i^T J_p J_x^# xdot_t is the main task's motion along d_i, which the null
+space cancels. The shared force demand (``kernel.force_demand``) supplies
+v_des,i = (fdot_d,i + 2d/T df_i + 1/T^2 int df_i) / c and the eq. 25 fade w_i.
+
+Guards (all stated in the diagnostics): k_i is floored at ``k_n_min``; an axis whose
+desired and measured force are both below ``contact_threshold_n`` is faded out smoothly
+(eq. 25); while an axis's measured force is below the threshold (not in contact yet) its
+integral is frozen and its approach speed capped; joint speeds are scaled down together
+to a fraction of the joint limits, so the direction of motion is kept.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ns_drake._jit import jit
+from ns_drake.control import projections as proj
+from ns_drake.control.gains import ControlGains
+from ns_drake.control.kernel import head, tail
+from ns_drake.control.system import TaskSpaceController, check_choice
+from ns_drake.control.task import TaskSetup
+
+PRIORITIES = ("position", "force")
+COUPLINGS = ("diagonal", "full")
+
+
+class LawOptions(NamedTuple):
+    """The options of the laws built on the null-space and transpose splits (``C.law``)."""
+
+    force_priority: bool  # eq. 36-37 instead of eq. 18/33.
+    full_coupling: bool  # The force axes solved together instead of eq. 23 per axis.
+
+
+def law_options(priority: str = "position", coupling: str = "diagonal") -> LawOptions:
+    """The kernel's form of the ``priority`` and ``coupling`` options, checked."""
+    check_choice("priority", priority, PRIORITIES)
+    check_choice("coupling", coupling, COUPLINGS)
+    return LawOptions(priority == "force", coupling == "full")
+
+
+@jit
+def position_task(J, xdot_task, rows):
+    """J_x = S_x J (eq. 17), its pseudo-inverse (eq. 2) and qdot_x = J_x^# xdot_t."""
+    J_x = np.ascontiguousarray(J[rows])
+    J_x_pinv = proj.pinv(J_x)
+    return J_x, J_x_pinv, J_x_pinv @ xdot_task[rows]
+
+
+@jit
+def axis_velocities(C, G, k, demand):
+    """xdot_f per axis: demand_i / k_i (eq. 19/23), or all axes solved through G."""
+    if C.law.full_coupling and G.shape[0] > 1:
+        # Beyond the paper: solve the axes together, so that the null-space motion meant
+        # for one axis does not move the tool along another (G's off-diagonal terms).
+        return proj.solve_axes_together(G, demand, C.k_n_min)
+    return demand / k
+
+
+@jit
+def null_space_step(C, J_W, R_WT, p_WT, R_W0, x_d, xdot_d, f_W, f_d, fdot_d, cmd, fstate, out):
+    """One update of eq. 15-25 (position priority) or eq. 36-37 (force priority)."""
+    hd = head(C, J_W, R_WT, p_WT, R_W0, x_d, xdot_d, f_W, f_d, fdot_d, fstate)
+    J_x, J_x_pinv, qdot_x = position_task(hd.J, hd.xdot_task, C.rows)
+    JpD = proj.force_jacobian_transpose(hd.J, C.D)  # J_p^T d_i, n x m
+    if not C.law.force_priority:
+        NJ = proj.null_space(J_x, J_x_pinv) @ JpD  # N_x J_p^T d_i (eq. 18/21)
+    else:
+        # eq. 36-37: forces in the main task through (S_f J)^T, position through N_f.
+        J_f = np.ascontiguousarray(JpD.T)
+        qdot_x = proj.null_space(J_f, proj.pinv(J_f)) @ qdot_x
+        NJ = JpD
+    G = proj.kinematic_flexibility_matrix(JpD, NJ)  # k_i on its diagonal (eq. 10/22)
+    k = np.maximum(np.diag(G).copy(), C.k_n_min)
+    xdot_pt = JpD.T @ qdot_x  # the main task's motion along each d_i (~0, force priority)
+    xdot_f = axis_velocities(C, G, k, hd.weight * (hd.v_des - xdot_pt))  # eq. 19/23
+    # eq. 18: qdot = J_x^# xdot_t + N_x J_p^T D xdot_f (eq. 36: N_f J_x^# xdot_t + ...).
+    tail(C, hd, qdot_x, NJ @ xdot_f, k, xdot_pt, cmd, fstate, out)
+
+
+class NullSpaceController(TaskSpaceController):
+    """Null-space divided compliant controller on joint-velocity level (module doc).
+
+    Ports as ``TaskSpaceController``: ``wrench_measured`` is the tool-on-environment
+    wrench [f; tau] in world, ``x_desired`` = [theta; p] and ``xdot_desired`` = [w; v] in
+    the task frame K, one ``f_desired``/``fdot_desired`` value per force axis, ``stop``
+    latches a safe stop; ``desired_state`` = [q_command; qdot_command] for the station's
+    ``rx90b.desired_state``, from discrete state at ``rate_hz``.
+    """
+
+    _law = staticmethod(null_space_step)
+    CONFIG_OPTIONS = {"priority": "priority", "coupling": "force_coupling"}
+
+    def __init__(
+        self,
+        setup: TaskSetup,
+        gains: ControlGains,
+        *,
+        priority: str = "position",
+        coupling: str = "diagonal",
+        **common: float,
+    ) -> None:
+        """
+        Args:
+            setup, gains: see ``TaskSetup`` and ``ControlGains``.
+            priority: "position" (eq. 18/33) or "force" (eq. 36-37).
+            coupling: "diagonal" solves each force axis with its own k_i (eq. 22-23, the
+                paper); "full" solves the force axes together through the matrix whose
+                diagonal the k_i are, removing the cross-coupling between axes.
+            common: ``rate_hz``, ``max_force_n``, ``stop_ramp_s`` of TaskSpaceController.
+        """
+        options = law_options(priority, coupling)
+        super().__init__(setup, gains, options=options, **common)
+        self.priority, self.coupling = priority, coupling
