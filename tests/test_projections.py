@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -608,7 +608,11 @@ def test_property_kinematic_flexibility_finite_and_in_range(J, axes, n):
     assert -tol <= k_n <= g @ g + tol
 
 
-@_PROPS
+# Three of the four kinds of jacobians() are rank-deficient or have tiny rows, so the
+# assume() below rejects most draws and Hypothesis's filter health check failed about one
+# run in six (measured on the code before issue 13 too). The examples that pass the
+# assumption are checked as before; only the complaint about the rejection rate is off.
+@settings(_PROPS, suppress_health_check=[HealthCheck.filter_too_much])
 @given(
     J=jacobians(),
     axes=st.sampled_from([CONTACT_AXES, KNEE_AXES]),
