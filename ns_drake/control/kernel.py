@@ -27,6 +27,7 @@ environment.
 
 from __future__ import annotations
 
+from dataclasses import fields
 from typing import NamedTuple
 
 import numpy as np
@@ -39,17 +40,19 @@ from ns_drake.control.task import TaskSetup
 class Constants(NamedTuple):
     """What a law's kernel reads besides the update's inputs; fixed after construction."""
 
+    # The gains the kernel reads as they are, under their ControlGains (scenario) names:
     c: float  # PT2 stiffness [N/m] (eq. 19).
     d: float  # PT2 damping [-].
     T: float  # PT2 time constant [s].
+    position_gain: float  # Feedback of the task's position error [1/s].
+    orientation_gain: float  # ... of its attitude error [1/s].
+    k_n_min: float  # Floor on k_i (eq. 22).
+    integral_limit_ns: float  # Anti-windup clamp [N s].
+    contact_threshold_n: float  # Contact threshold of eq. 25 [N].
+    approach_speed_m_s: float  # Speed cap along an axis out of contact [m/s].
+    # ... and what is derived from them at the update rate:
     alpha_force: float  # PT1 factor of the measured force, 1 - exp(-h / tau).
     alpha_null: float  # PT1 factor of the force-driven joint velocity.
-    k_p: float  # Position feedback of the task [1/s].
-    k_o: float  # Attitude feedback [1/s].
-    k_n_min: float  # Floor on k_i (eq. 22).
-    integral_limit: float  # Anti-windup clamp [N s].
-    threshold: float  # Contact threshold of eq. 25 [N].
-    v_approach: float  # Speed cap along an axis out of contact [m/s].
     h: float  # Update period [s].
     R_KW: np.ndarray  # Task frame K: rotation from world, ...
     R_WK: np.ndarray  # ... its inverse ...
@@ -74,18 +77,13 @@ def make_constants(
     h = 1.0 / rate_hz
     plant, robot = setup.plant, setup.robot
     R_KW = setup.X_WK.rotation().inverse().matrix()
+    as_they_are = {
+        f.name: getattr(gains, f.name) for f in fields(gains) if f.name in Constants._fields
+    }
     return Constants(
-        c=gains.c,
-        d=gains.d,
-        T=gains.T,
+        **as_they_are,
         alpha_force=pt1_factor(gains.force_filter_s, h),
         alpha_null=pt1_factor(gains.null_space_filter_s, h),
-        k_p=gains.position_gain,
-        k_o=gains.orientation_gain,
-        k_n_min=gains.k_n_min,
-        integral_limit=gains.integral_limit_ns,
-        threshold=gains.contact_threshold_n,
-        v_approach=gains.approach_speed_m_s,
         h=h,
         R_KW=np.ascontiguousarray(R_KW),
         R_WK=np.ascontiguousarray(setup.X_WK.rotation().matrix()),
@@ -167,8 +165,8 @@ def task_velocity(C, R_WT, p_WT, R_W0, x_d, xdot_d):
     e[:3] = C.R_KW @ rotation_log(R_Wd @ R_WT.T)
     e[3:] = x_d[3:] - C.R_KW @ (p_WT - C.p_WK)
     xdot = xdot_d.copy()
-    xdot[:3] += C.k_o * e[:3]
-    xdot[3:] += C.k_p * e[3:]
+    xdot[:3] += C.orientation_gain * e[:3]
+    xdot[3:] += C.position_gain * e[3:]
     return xdot, e
 
 
@@ -185,15 +183,15 @@ def force_demand(C, f_meas, f_prev, i_prev, f_d, fdot_d):
     f_filt = f_prev + C.alpha_force * (f_meas - f_prev)
     df = f_d - f_filt
     # |f|: a shear axis (knee) may carry either sign; a push axis reads ~0 out of contact.
-    in_contact = np.abs(f_filt) >= C.threshold
+    in_contact = np.abs(f_filt) >= C.contact_threshold_n
     integral = np.where(in_contact, i_prev + C.h * df, i_prev)
-    integral = np.minimum(np.maximum(integral, -C.integral_limit), C.integral_limit)
-    level = np.maximum(np.abs(f_d), np.abs(f_filt)) / max(C.threshold, 1e-9)
+    integral = np.minimum(np.maximum(integral, -C.integral_limit_ns), C.integral_limit_ns)
+    level = np.maximum(np.abs(f_d), np.abs(f_filt)) / max(C.contact_threshold_n, 1e-9)
     s = np.minimum(np.maximum(level, 0.0), 1.0)
     weight = s * s * (3.0 - 2.0 * s)
     T = C.T
     v_des = (fdot_d + (2.0 * C.d / T) * df + integral / (T * T)) / C.c
-    v_cap = np.minimum(np.maximum(v_des, -C.v_approach), C.v_approach)
+    v_cap = np.minimum(np.maximum(v_des, -C.approach_speed_m_s), C.approach_speed_m_s)
     v_des = np.where(in_contact, v_des, v_cap)
     return f_filt, df, integral, weight, v_des
 

@@ -81,8 +81,8 @@ def virtual_motion(C, hd, fstate, n):
     x_a = fstate[base : base + m].copy()
     v_a = fstate[base + m : base + 2 * m].copy()
     h = C.h
-    in_contact = hd.f_filt >= C.threshold
-    was_in_contact = fstate[:m] >= C.threshold
+    in_contact = hd.f_filt >= C.contact_threshold_n
+    was_in_contact = fstate[:m] >= C.contact_threshold_n
     for i in range(m):
         u = hd.weight[i] * hd.df[i]  # f_d - f: a force short of its target pushes in.
         if in_contact[i]:
