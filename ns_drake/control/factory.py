@@ -55,13 +55,12 @@ KINDS = tuple(CONTROLLERS)
 
 def make_controller(
     kind: str,
-    setup: TaskSetup | None = None,
-    config=None,
+    setup: TaskSetup,
+    config,
     *,
     max_force_n: float = np.inf,
     stop_ramp_s: float = 0.05,
     admittance: AdmittanceParameters | None = None,
-    **setup_fields,
 ) -> TaskSpaceController:
     """The controller of ``kind`` on ``setup``'s task, gains and options from ``config``.
 
@@ -74,18 +73,11 @@ def make_controller(
         stop_ramp_s: the safe stop's velocity ramp (``scenario.safety.stop_ramp_s``).
         admittance: only for ``admittance``: explicit virtual mass/damping/stiffness;
             None derives them from (c, d, T).
-        setup_fields: transitional, for callers not yet passing ``setup``: the six
-            ``TaskSetup`` fields by keyword (plant=..., robot=..., ...), the call of
-            before issue 13. To be removed once no caller uses it.
     """
     if kind not in CONTROLLERS:
         raise ValueError(f"controller kind must be one of {', '.join(KINDS)}, got {kind!r}")
     if admittance is not None and kind != "admittance":
         raise ValueError(f"admittance parameters given for controller kind {kind!r}")
-    if setup is None:
-        setup = TaskSetup(**setup_fields)
-    elif setup_fields:
-        raise TypeError(f"make_controller: unexpected arguments {sorted(setup_fields)}")
     cls = CONTROLLERS[kind]
     options = cls.options_from_config(config)
     if admittance is not None:
