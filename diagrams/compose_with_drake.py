@@ -31,8 +31,7 @@ from pydrake.systems.primitives import (
 )
 
 from ns_drake import sim
-from ns_drake.control.base import ControlGains
-from ns_drake.control.null_space import NullSpaceController
+from ns_drake.control import ControlGains, NullSpaceController, TaskSetup
 from ns_drake.experiments.contact import (
     CONTACT_FORCE_DIRECTIONS,
     CONTACT_POSITION_AXES,
@@ -56,16 +55,16 @@ def main(argv: list[str] | None = None) -> int:
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, meshcat))
     X_WK = RigidTransform(np.asarray(scenario.environment.position_m, dtype=float))
+    setup = TaskSetup(
+        station.plant,
+        station.rx90b,
+        station.tcp_frame,
+        X_WK,
+        position_axes=CONTACT_POSITION_AXES,
+        force_directions=CONTACT_FORCE_DIRECTIONS,
+    )
     controller = builder.AddSystem(
-        NullSpaceController(
-            plant=station.plant,
-            robot=station.rx90b,
-            tcp_frame=station.tcp_frame,
-            X_WK=X_WK,
-            position_axes=CONTACT_POSITION_AXES,
-            force_directions=CONTACT_FORCE_DIRECTIONS,
-            gains=ControlGains.from_config(scenario.controller),
-        )
+        NullSpaceController(setup, ControlGains.from_config(scenario.controller))
     )
     connect_controller(builder, station, controller)
     monitor = add_safety_monitor(

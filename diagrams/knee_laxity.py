@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from ns_drake import sim
-from ns_drake.config.scenario import LaxityConfig, ScenarioError
+from ns_drake.config import LaxityConfig, ScenarioError
 from ns_drake.experiments import get_experiment
 from ns_drake.experiments.laxity import AXES, axis_labels, make_laxity_task
 from ns_drake.studies.cli import add_cluster_arguments

@@ -36,7 +36,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from ns_drake._jit import HAVE_NUMBA
-from ns_drake.config.scenario import load_scenario
+from ns_drake.config import load_scenario
 from ns_drake.experiments import CONTACT, KNEE, build, run
 from ns_drake.station.kinematics import solve_ik
 from ns_drake.station.station import make_station

@@ -54,7 +54,7 @@ import numpy as np
 # The repository root on the path, so the script runs from a checkout without installing.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from ns_drake.config.scenario import ScenarioError, load_scenario  # noqa: E402
+from ns_drake.config import ScenarioError, load_scenario  # noqa: E402
 from ns_drake.control import factory  # noqa: E402
 from ns_drake.experiments.metrics import PAPER_TABLE1, PAPER_TABLE2  # noqa: E402
 from ns_drake.sim.results import atomic_write, write_json  # noqa: E402

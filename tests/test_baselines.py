@@ -1,7 +1,7 @@
 """The baseline controllers in closed loop, and the decoupling of eq. 32 vs eq. 34/35.
 
 Every baseline is built by ``ns_drake.control.factory`` and wired into the contact
-experiment's diagram (``build_contact_diagram``) on the ``flat_contact`` scenario: a probe
+experiment's diagram (``build(CONTACT, ...)``) on the ``flat_contact`` scenario: a probe
 on a flat surface through a linear point-contact spring (10 kN/m, the design stiffness c),
 sensor noise off. The task holds the in-plane position and steps the normal force
 10 -> 20 N at 1 s. The decoupling tests take the joint positions logged in one
@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 from pydrake.trajectories import PiecewisePolynomial
 
-from ns_drake.config.scenario import load_scenario
+from ns_drake.config import load_scenario
 from ns_drake.control import (
     AdmittanceController,
     FisherMujtabaController,
@@ -36,15 +36,10 @@ from ns_drake.control import (
     split_coupling,
     task_jacobians,
 )
-from ns_drake.experiments import contact as contact_experiment
-from ns_drake.experiments.contact import (
-    CONTACT_FORCE_DIRECTIONS,
-    CONTACT_POSITION_AXES,
-    build_contact_diagram,
-)
+from ns_drake.experiments import CONTACT, build, simulate
+from ns_drake.experiments.contact import CONTACT_FORCE_DIRECTIONS, CONTACT_POSITION_AXES
 from ns_drake.experiments.tasks import TaskTrajectories, quintic_path
-from ns_drake.experiments.wiring import make_station_controller
-from ns_drake.sim import runner
+from ns_drake.experiments.wiring import nominal_task_frame
 
 ROOT = Path(__file__).resolve().parents[1]
 STEP_AT, DURATION, F0, F1 = 1.0, 2.5, 10.0, 20.0
@@ -54,24 +49,31 @@ QUIET = ["sensor.noise_std_n=0", "sensor.noise_std_nm=0", "safety.stuck_samples=
 
 
 def _factory_controller(scenario, station, X_WK):
-    """What build_contact_diagram builds: the factory on the contact task's rows."""
-    return make_station_controller(
-        scenario, station, X_WK, CONTACT_POSITION_AXES, CONTACT_FORCE_DIRECTIONS
+    """What ``build(CONTACT, ...)`` builds: the factory on the contact task's rows."""
+    setup = TaskSetup(
+        station.plant,
+        station.rx90b,
+        station.tcp_frame,
+        X_WK,
+        CONTACT_POSITION_AXES,
+        CONTACT_FORCE_DIRECTIONS,
+    )
+    return factory.make_controller(
+        scenario.controller.kind,
+        setup,
+        scenario.controller,
+        max_force_n=scenario.safety.max_force_n,
+        stop_ramp_s=scenario.safety.stop_ramp_s,
     )
 
 
 def _run(kind: str, task: TaskTrajectories, extra=()):
-    scenario = load_scenario("flat_contact", overrides=[*QUIET, f"controller.kind={kind}", *extra])
-    cd = build_contact_diagram(scenario, task=task)  # controller.kind picks the law
-    out = runner.simulate(
-        cd.diagram,
-        cd.diagram.CreateDefaultContext(),
-        task.duration_s,
-        progress=False,
-        setup=lambda c: cd.station.set_initial_state(c, cd.q0),
-        stop_check=lambda c: cd.monitor.run_finished(cd.monitor.GetMyContextFromRoot(c)),
+    scenario = load_scenario(
+        "flat_contact",
+        overrides=[*QUIET, f"controller.kind={kind}", f"duration_s={task.duration_s}", *extra],
     )
-    log = cd.logs.arrays(cd.diagram, out.context)
+    cd = build(CONTACT, scenario, task=task)  # controller.kind picks the law
+    out, log = simulate(cd)
     log["force"] = -log["wrench_world"][:, 2]  # compression: the tool pushes along -z
     return cd, out, log
 
@@ -92,7 +94,7 @@ def flat_station():
     from ns_drake.station.station import make_station
 
     scenario = load_scenario("flat_contact")
-    return scenario, make_station(scenario), contact_experiment.task_frame(scenario)
+    return scenario, make_station(scenario), nominal_task_frame(scenario)
 
 
 @pytest.fixture(scope="module")

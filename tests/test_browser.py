@@ -24,7 +24,7 @@ import pytest
 from matplotlib.image import imread
 from pydrake.geometry import StartMeshcat
 
-from ns_drake.config.scenario import load_scenario
+from ns_drake.config import load_scenario
 from ns_drake.station.station import make_station
 
 REPO = Path(__file__).resolve().parents[1]

@@ -12,11 +12,10 @@ import numpy as np
 import pytest
 from pydrake.trajectories import PiecewisePolynomial
 
-from ns_drake.config.scenario import load_scenario
+from ns_drake.config import load_scenario
 from ns_drake.control.force_loop_model import force_step_response, step_measures
-from ns_drake.experiments.contact import build_contact_diagram
+from ns_drake.experiments import CONTACT, build, simulate
 from ns_drake.experiments.tasks import TaskTrajectories
-from ns_drake.sim import runner
 
 STEP_AT, DURATION, F0, F1 = 1.0, 2.6, 10.0, 20.0
 
@@ -25,6 +24,7 @@ def _force_step(stiffness: float, extra=()):
     scenario = load_scenario(
         "flat_contact",
         overrides=[
+            f"duration_s={DURATION}",
             "sensor.noise_std_n=0",
             "sensor.noise_std_nm=0",
             f"environment.point_stiffness_n_m={stiffness}",
@@ -34,16 +34,10 @@ def _force_step(stiffness: float, extra=()):
     hold = PiecewisePolynomial(np.zeros((2, 1)))
     force = PiecewisePolynomial.ZeroOrderHold([0.0, STEP_AT, DURATION], np.array([[F0, F1, F1]]))
     task = TaskTrajectories("step", hold, force, DURATION, STEP_AT, DURATION)
-    cd = build_contact_diagram(scenario, task=task)
-    out = runner.simulate(
-        cd.diagram,
-        cd.diagram.CreateDefaultContext(),
-        DURATION,
-        progress=False,
-        setup=lambda c: cd.station.set_initial_state(c, cd.q0),
-    )
+    cd = build(CONTACT, scenario, task=task)
+    out, log = simulate(cd)
     assert out.status == "ok"
-    return cd, scenario, cd.logs.arrays(cd.diagram, out.context)
+    return cd, scenario, log
 
 
 @pytest.fixture(scope="module")

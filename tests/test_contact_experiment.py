@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ns_drake.config.scenario import load_scenario
+from ns_drake.config import load_scenario
 from ns_drake.experiments import CONTACT, run
 
 DURATION = 3.5

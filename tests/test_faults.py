@@ -15,7 +15,7 @@ import pytest
 from pydrake.trajectories import PiecewisePolynomial
 
 from ns_drake import sim
-from ns_drake.config.scenario import load_scenario
+from ns_drake.config import load_scenario
 from ns_drake.experiments import CONTACT, build, simulate
 from ns_drake.experiments.tasks import TaskTrajectories
 

@@ -16,14 +16,20 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.trajectories import PiecewisePolynomial
 
-from ns_drake.config.scenario import load_scenario
+from ns_drake import sim
+from ns_drake.config import load_scenario
 from ns_drake.control import ControlGains, NullSpaceController, TaskSetup
 from ns_drake.control.force_loop_model import force_step_response, step_measures
-from ns_drake.experiments import knee as knee_experiment
+from ns_drake.experiments import KNEE, build, run, simulate
 from ns_drake.experiments.contact import TOOL_DOWN
+from ns_drake.experiments.knee import femur_motion
 from ns_drake.experiments.tasks import TaskTrajectories
-from ns_drake.experiments.wiring import add_force_reference, add_pose_reference, connect_controller
-from ns_drake.sim import runner
+from ns_drake.experiments.wiring import (
+    add_force_reference,
+    add_pose_reference,
+    add_trajectory_source,
+    connect_controller,
+)
 from ns_drake.station.kinematics import solve_ik
 from ns_drake.station.station import make_station
 
@@ -55,21 +61,19 @@ def _corner_run(coupling: str):
         )
     )
     connect_controller(builder, station, controller)
-    pose = add_pose_reference(
-        builder, PiecewisePolynomial(np.zeros((1, 1))), np.zeros((6, 1)), controller
-    )
+    hold = add_trajectory_source(builder, PiecewisePolynomial(np.zeros((1, 1))), "pose")
+    add_pose_reference(builder, hold.get_output_port(), np.zeros((6, 1)), controller)
     # Zero-order hold: the value on [t_i, t_i+1) is column i (the last column only ends it).
     values = np.full((3, 6), F0)
     for axis in range(3):
         values[axis, axis + 2 :] = F1
     breaks = [0.0, 0.5, *STEPS_AT, DURATION]
-    force = add_force_reference(
-        builder, PiecewisePolynomial.ZeroOrderHold(breaks, values), controller
-    )
-    logs = runner.Logs()
-    logs.add(builder, "wrench", station.GetOutputPort("ft_sensor.wrench_world"), 0.002)
-    logs.add(builder, "diagnostics", controller.get_diagnostics_output_port(), 0.002)
-    del pose, force
+    steps = PiecewisePolynomial.ZeroOrderHold(breaks, values)
+    force = add_trajectory_source(builder, steps, "force")
+    add_force_reference(builder, force.get_output_port(), controller)
+    logs = sim.Logs()
+    logs.add(builder, "wrench", station.GetOutputPort("ft_sensor.wrench_world"))
+    logs.add(builder, "diagnostics", controller.get_diagnostics_output_port())
     diagram = builder.Build()
     # The ball's centre at (r, r, r) + 2 mm from the corner: the TCP (its bottom point) at
     # (r, r, 0) + 2 mm, tool pointing down.
@@ -77,15 +81,11 @@ def _corner_run(coupling: str):
     q0 = solve_ik(
         station.plant, station.rx90b, station.tcp_frame, X_WT, station.initial_positions()
     )
-    out = runner.simulate(
-        diagram,
-        diagram.CreateDefaultContext(),
-        DURATION,
-        progress=False,
-        setup=lambda c: station.set_initial_state(c, q0),
+    out = sim.simulate(
+        diagram, DURATION, progress=False, setup=lambda c: station.set_initial_state(c, q0)
     )
     assert out.status == "ok"
-    log = logs.arrays(diagram, out.context)
+    log = logs.arrays(out.context)
     forces = -log["wrench"][:, :3]  # push along -x, -y, -z: f_i = -F_i
     return scenario, log["wrench_t"], forces, log, controller
 
@@ -152,7 +152,7 @@ def test_the_diagonal_law_of_eq_22_couples_the_axes():
 
 def test_position_and_force_velocities_orthogonal_along_a_knee_run():
     scenario = load_scenario("knee_flexion", overrides=["duration_s=3.0"])
-    _, log, kd = knee_experiment.run(scenario)
+    _, log, kd = run(KNEE, scenario)
     L = kd.controller.diagnostics_layout()
     qx, qn = log["diagnostics"][:, L["qdot_x"]], log["diagnostics"][:, L["qdot_n"]]
     norms = np.linalg.norm(qx, axis=1) * np.linalg.norm(qn, axis=1)
@@ -178,17 +178,10 @@ def test_disabling_the_acl_changes_where_the_knee_settles():
             "knee_flexion",
             overrides=["duration_s=3.0", f"ligaments.acl.enabled={str(acl).lower()}"],
         )
-        kd = knee_experiment.build_knee_diagram(scenario, task=task)
-        out = runner.simulate(
-            kd.diagram,
-            kd.diagram.CreateDefaultContext(),
-            3.0,
-            progress=False,
-            setup=lambda c, kd=kd: kd.station.set_initial_state(c, kd.q0),
-        )
+        kd = build(KNEE, scenario, task=task)
+        out, log = simulate(kd)
         assert out.status == "ok"
-        log = kd.logs.arrays(kd.diagram, out.context)
-        _, translation = knee_experiment.femur_motion_in_task_frame(kd, log["state"][-25:, :6])
+        _, translation = femur_motion(kd, log["state"][-25:, :6])
         settled[acl] = translation.mean(axis=0)
     # Without the ACL the same drawer force moves the femur further posterior (-x).
     shift_mm = (settled[True][0] - settled[False][0]) * 1e3

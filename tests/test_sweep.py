@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ns_drake.config.scenario import ScenarioError
+from ns_drake.config import ScenarioError
 from ns_drake.studies import cli, runner, sweep
 from ns_drake.studies.params import SweepError, parse_param, surface_jitter
 from ns_drake.studies.results import read_results

@@ -17,11 +17,11 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.geometry import Meshcat
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.framework import DiagramBuilder
 
 from ns_drake import sim
 from ns_drake.config import ForceDemand, Scenario, ScenarioError, check_force_demand
-from ns_drake.control import factory
+from ns_drake.control import TaskSetup, make_controller
 from ns_drake.experiments.spec import ExperimentDiagram, ExperimentRun, ExperimentSpec
 from ns_drake.experiments.tasks import TaskTrajectories
 from ns_drake.experiments.wiring import (
@@ -34,7 +34,7 @@ from ns_drake.experiments.wiring import (
     nominal_task_frame,
 )
 from ns_drake.station.kinematics import solve_ik
-from ns_drake.station.station import Station, make_station
+from ns_drake.station.station import make_station
 
 
 def check_scenario(spec: ExperimentSpec, scenario: Scenario, task: TaskTrajectories) -> None:
@@ -61,25 +61,6 @@ def check_scenario(spec: ExperimentSpec, scenario: Scenario, task: TaskTrajector
         key, value, float(np.max(np.linalg.norm(f_K, axis=0))), float(np.max(np.abs(f_K)))
     )
     check_force_demand(scenario, peak)
-
-
-def _controller(
-    scenario: Scenario, station: Station, spec: ExperimentSpec, X_WK, force_directions
-) -> LeafSystem:
-    """The controller of ``controller.kind`` on the spec's axes, with the scenario's gains
-    and the safety section's force saturation and stop ramp."""
-    return factory.make_controller(
-        scenario.controller.kind,
-        plant=station.plant,
-        robot=station.rx90b,
-        tcp_frame=station.tcp_frame,
-        X_WK=X_WK,
-        position_axes=spec.position_axes,
-        force_directions=force_directions,
-        config=scenario.controller,
-        max_force_n=scenario.safety.max_force_n,
-        stop_ramp_s=scenario.safety.stop_ramp_s,
-    )
 
 
 def build(
@@ -111,7 +92,17 @@ def build(
     D = spec.force_directions(scenario)
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, meshcat))
-    controller = builder.AddNamedSystem("controller", _controller(scenario, station, spec, X_WK, D))
+    setup = TaskSetup(station.plant, station.rx90b, station.tcp_frame, X_WK, spec.position_axes, D)
+    controller = builder.AddNamedSystem(
+        "controller",
+        make_controller(
+            scenario.controller.kind,
+            setup,
+            scenario.controller,
+            max_force_n=scenario.safety.max_force_n,
+            stop_ramp_s=scenario.safety.stop_ramp_s,
+        ),
+    )
     connect_controller(builder, station, controller)
     monitor = add_safety_monitor(builder, station, controller, X_WK, D, scenario.safety)
     q0 = solve_ik(

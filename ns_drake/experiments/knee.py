@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.math import RigidTransform
 
-from ns_drake.config.scenario import Scenario
+from ns_drake.config import Scenario
 from ns_drake.experiments.metrics import knee_metrics
 from ns_drake.experiments.spec import ExperimentDiagram, ExperimentSpec
 from ns_drake.experiments.tasks import TaskTrajectories, make_knee_task

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ns_drake.config.scenario import Scenario
+from ns_drake.config import Scenario
 from ns_drake.experiments.build import run
 from ns_drake.experiments.contact import CONTACT
 from ns_drake.experiments.knee import KNEE

@@ -18,7 +18,7 @@ from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, OutputPort
 
-from ns_drake.config.scenario import Scenario
+from ns_drake.config import Scenario
 from ns_drake.experiments.tasks import TaskTrajectories
 from ns_drake.sim import Logs, RunOutcome
 from ns_drake.station.safety import SafetyMonitor

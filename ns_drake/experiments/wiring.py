@@ -14,7 +14,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 from pydrake.systems.primitives import Demultiplexer, MatrixGain, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from ns_drake.config.scenario import SafetyConfig, Scenario
+from ns_drake.config import SafetyConfig, Scenario
 from ns_drake.station.safety import SafetyMonitor
 from ns_drake.station.station import Station
 from ns_drake.viz.meshcat import ForceScale, SliderClock, WarpedTrajectorySource

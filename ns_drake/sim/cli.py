@@ -16,7 +16,7 @@ from pathlib import Path
 
 from pydrake.geometry import Meshcat, StartMeshcat
 
-from ns_drake.config.scenario import Scenario, ScenarioError, load_scenario
+from ns_drake.config import Scenario, ScenarioError, load_scenario
 
 
 def add_common_arguments(parser: argparse.ArgumentParser, name: str) -> None:

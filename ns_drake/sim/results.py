@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ns_drake.config.scenario import Scenario, scenario_to_yaml
+from ns_drake.config import Scenario, scenario_to_yaml
 
 
 def atomic_write(path: Path, write: Callable[[Any], None], mode: str = "w") -> None:

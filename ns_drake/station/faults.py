@@ -19,7 +19,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from ns_drake.config.scenario import FaultsConfig, Scenario
+from ns_drake.config import FaultsConfig, Scenario
 
 # The soft patch of the flat surface (fault injection), a box whose top is at z = 0.
 _SOFT_PATCH_SDF = """<?xml version="1.0"?>

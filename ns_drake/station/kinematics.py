@@ -12,6 +12,8 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable, ModelInstanceIndex
 
+from ns_drake.control import robot_velocity_indices
+
 
 def solve_ik(
     plant: MultibodyPlant,
@@ -32,9 +34,9 @@ def solve_ik(
     context = plant.CreateDefaultContext()
     q = np.array(q_seed, dtype=float)
     # The robot's columns and limits: the plant may hold other joints (e.g. a lift).
-    first = plant.get_joint(plant.GetJointIndices(robot)[0]).velocity_start()
-    cols = np.arange(plant.num_velocities(robot)) + first
-    lo, hi = plant.GetPositionLowerLimits()[cols], plant.GetPositionUpperLimits()[cols]
+    cols = robot_velocity_indices(plant, robot)
+    lo = plant.GetPositionsFromArray(robot, plant.GetPositionLowerLimits())
+    hi = plant.GetPositionsFromArray(robot, plant.GetPositionUpperLimits())
     for _ in range(max_iterations):
         plant.SetPositions(context, robot, q)
         X_WF = frame.CalcPoseInWorld(context)

@@ -19,7 +19,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, ModelInstanceIndex
 from pydrake.systems.framework import LeafSystem
 
-from ns_drake.config.scenario import SafetyConfig
+from ns_drake.config import SafetyConfig
 
 # Reason codes of the status output; messages are made by ``stop_reason``.
 OK, FORCE, FORCE_AXIS, TORQUE, JOINT_LIMIT, JOINT_SPEED, WORKSPACE, SENSOR_NAN = range(8)
@@ -80,12 +80,11 @@ class SafetyMonitor(LeafSystem):
         self._context = plant.CreateDefaultContext()
         self._nq = plant.num_positions(robot)
         self._nv = plant.num_velocities(robot)
-        first = plant.get_joint(plant.GetJointIndices(robot)[0]).velocity_start()
-        cols = np.arange(self._nv) + first
         margin = np.radians(config.joint_margin_deg)
-        self._q_lo = plant.GetPositionLowerLimits()[cols] + margin
-        self._q_hi = plant.GetPositionUpperLimits()[cols] - margin
-        self._v_max = config.max_joint_speed_fraction * plant.GetVelocityUpperLimits()[cols]
+        self._q_lo = plant.GetPositionsFromArray(robot, plant.GetPositionLowerLimits()) + margin
+        self._q_hi = plant.GetPositionsFromArray(robot, plant.GetPositionUpperLimits()) - margin
+        v_limit = plant.GetVelocitiesFromArray(robot, plant.GetVelocityUpperLimits())
+        self._v_max = config.max_joint_speed_fraction * v_limit
         self._p_WK = np.array(X_WK.translation())
         D = np.atleast_2d(np.asarray(force_directions, dtype=float))
         self._D_W = (X_WK.rotation().matrix() @ D.T).T  # push directions in world

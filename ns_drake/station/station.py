@@ -54,7 +54,8 @@ from pydrake.systems.primitives import (
     RandomSource,
 )
 
-from ns_drake.config.scenario import Scenario
+from ns_drake.config import Scenario
+from ns_drake.control import robot_velocity_indices
 from ns_drake.station.faults import add_soft_patch, add_surface_lift, connect_surface_drop
 from ns_drake.station.ft_sensor import ForceTorqueSensor, SensorFaults, Window
 
@@ -150,9 +151,7 @@ class Station(Diagram):
             )
             builder.Connect(plant.get_state_output_port(), gravity.get_input_port_estimated_state())
             # The robot's share of the generalized forces (other DOFs may exist, e.g. a lift).
-            first = plant.get_joint(plant.GetJointIndices(self.rx90b)[0]).velocity_start()
-            pick = np.zeros((plant.num_actuated_dofs(self.rx90b), plant.num_velocities()))
-            pick[:, first : first + pick.shape[0]] = np.eye(pick.shape[0])
+            pick = np.eye(plant.num_velocities())[robot_velocity_indices(plant, self.rx90b)]
             robot_share = builder.AddNamedSystem("gravity_feedforward_rx90b", MatrixGain(pick))
             builder.Connect(
                 gravity.get_output_port_generalized_force(), robot_share.get_input_port()

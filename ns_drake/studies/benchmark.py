@@ -16,7 +16,7 @@ import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
-from ns_drake.config.scenario import load_scenario
+from ns_drake.config import load_scenario
 from ns_drake.experiments.registry import BASE_SCENARIOS
 from ns_drake.studies.results import ResultsStore
 from ns_drake.studies.runner import default_workers, open_client

@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from ns_drake.config.scenario import ScenarioError
+from ns_drake.config import ScenarioError
 from ns_drake.experiments.registry import BASE_SCENARIOS
 from ns_drake.studies.benchmark import (
     BENCHMARK_DURATION_S,

@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from ns_drake.config.scenario import load_scenario
-from ns_drake.control.baselines import closed_loop_coupling, split_coupling, task_jacobians
+from ns_drake.config import load_scenario
+from ns_drake.control import closed_loop_coupling, split_coupling, task_jacobians
 from ns_drake.experiments import build, get_experiment, run, simulate
 from ns_drake.experiments.metrics import PAPER_TABLE1, PAPER_TABLE2
 from ns_drake.experiments.tasks import TaskTrajectories

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ns_drake.config.scenario import Scenario
+from ns_drake.config import Scenario
 
 SURFACE_KEY = "environment.surface_offset_m"
 # The study sets the seed of every trial; a --param or --set on it would be overwritten.

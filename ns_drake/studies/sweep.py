@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ns_drake.config.scenario import ScenarioError, load_scenario
+from ns_drake.config import ScenarioError, load_scenario
 from ns_drake.experiments.registry import BASE_SCENARIOS
 from ns_drake.studies.params import (
     PER_TRIAL_KEYS,

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ns_drake.config.scenario import Scenario, load_scenario
+from ns_drake.config import Scenario, load_scenario
 from ns_drake.experiments.registry import BASE_SCENARIOS
 from ns_drake.studies.params import SURFACE_KEY, SweepError, override
 

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from ns_drake.config.scenario import LaxityConfig
+from ns_drake.config import LaxityConfig
 from ns_drake.experiments.laxity.protocol import (
     AXES,
     LaxityWindow,

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
-from ns_drake.config.scenario import LaxityConfig
+from ns_drake.config import LaxityConfig
 from ns_drake.experiments.knee import FORCE_AXIS_NAMES, KNEE_FORCE_DIRECTIONS
 from ns_drake.experiments.tasks import QUINTIC_PEAK_RATE, TaskTrajectories, quintic_polynomial
 
