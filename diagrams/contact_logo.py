@@ -19,8 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from ns_drake import sim
-from ns_drake.experiments import CONTACT, run
+from ns_drake.experiments import CONTACT
 from ns_drake.experiments.metrics import PAPER_TABLE1, PAPER_TABLE1_10MM_S, format_comparison
+from ns_drake.experiments.script import run_from_command_line
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -29,23 +30,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--speed", type=float, default=None, help="path speed [mm/s]")
     args = parser.parse_args(argv)
     extra = [] if args.speed is None else [f"task.speed_mm_s={args.speed!r}"]
-    scenario = sim.scenario_from_args(args, "contact_logo", extra)
-    meshcat = sim.make_meshcat(args)
-
-    with sim.bad_input_exits():  # a task beyond the safety limits exits 2 unsimulated
-        metrics, log, handles = run(
-            CONTACT,
-            scenario,
-            meshcat=meshcat,
-            record=args.record,
-            progress=not args.no_progress,
-            sliders=args.meshcat,
-        )
-    sim.write_results(args.out, metrics, log, scenario)
+    (metrics, log, handles), meshcat = run_from_command_line(CONTACT, args, extra)
     plot_contact(args.out, log, handles.task.t_task_start_s)
-    paper = PAPER_TABLE1_10MM_S if scenario.task.speed_mm_s <= 10.0 else PAPER_TABLE1
+    paper = PAPER_TABLE1_10MM_S if handles.scenario.task.speed_mm_s <= 10.0 else PAPER_TABLE1
     print(
-        f"contact logo at {scenario.task.speed_mm_s:g} mm/s, status {metrics['status']}, "
+        f"contact logo at {handles.scenario.task.speed_mm_s:g} mm/s, status {metrics['status']}, "
         f"{metrics['sim_time_s']:.1f} s simulated in {metrics['wall_time_s']:.1f} s"
     )
     print(format_comparison(metrics, paper))

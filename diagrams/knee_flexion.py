@@ -21,26 +21,20 @@ from pathlib import Path
 import numpy as np
 
 from ns_drake import sim
-from ns_drake.experiments import KNEE, run
+from ns_drake.experiments import KNEE
 from ns_drake.experiments.knee import FORCE_AXIS_NAMES
 from ns_drake.experiments.metrics import PAPER_TABLE2, PAPER_TABLE3_FORCE, format_comparison
+from ns_drake.experiments.script import run_from_command_line
 
 PAPER = {"position": PAPER_TABLE2, "force": PAPER_TABLE3_FORCE}
 
 
 def run_one(args: argparse.Namespace, priority: str, out: Path) -> dict:
-    scenario = sim.scenario_from_args(args, "knee_flexion", [f"controller.priority={priority}"])
-    meshcat = sim.make_meshcat(args)
-    with sim.bad_input_exits():  # a task beyond the safety limits exits 2 unsimulated
-        metrics, log, handles = run(
-            KNEE,
-            scenario,
-            meshcat=meshcat,
-            progress=not args.no_progress,
-            sliders=args.meshcat,
-            record=None if args.record is None else _record_path(args.record, priority, args),
-        )
-    sim.write_results(out, metrics, log, scenario)
+    record = None if args.record is None else _record_path(args.record, priority, args)
+    extra = [f"controller.priority={priority}"]
+    (metrics, log, handles), meshcat = run_from_command_line(
+        KNEE, args, extra, out=out, record=record
+    )
     plot_fig6(out, log, handles.task.t_task_start_s, priority)
     print(
         f"knee flexion, {priority} priority, status {metrics['status']}, "

@@ -27,6 +27,8 @@ from pydrake.geometry import StartMeshcat
 from ns_drake.config import load_scenario
 from ns_drake.station.station import make_station
 
+pytestmark = pytest.mark.browser  # needs Chromium: `pytest -m 'not browser'` skips
+
 REPO = Path(__file__).resolve().parents[1]
 CHROMIUM = Path(os.environ.get("NS_DRAKE_CHROMIUM", "/usr/bin/chromium"))
 WINDOW = (1280, 960)

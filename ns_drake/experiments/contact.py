@@ -79,15 +79,9 @@ def evaluate(handles: ExperimentDiagram, log: dict[str, np.ndarray], outcome) ->
     f = handles.forces_along_axes(log["wrench_world"])[:, 0]
     log["tcp_K"] = p_K
     log["force_measured"] = f
-    return contact_metrics(
-        log["state_t"],
-        log["pose_desired"][:, :2],
-        p_K[:, :2],
-        log["force_desired"][:, 0],
-        f,
-        t_start=handles.task.t_task_start_s,
-        t_end=handles.task.t_task_end_s,
-    )
+    path_d = log["pose_desired"][:, :2]
+    f_d = log["force_desired"][:, 0]
+    return contact_metrics(log["state_t"], path_d, p_K[:, :2], f_d, f, *handles.task.window)
 
 
 CONTACT = ExperimentSpec(

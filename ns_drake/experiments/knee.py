@@ -91,15 +91,8 @@ def evaluate(handles: ExperimentDiagram, log: dict[str, np.ndarray], outcome) ->
     log["flexion_rad"] = angle
     log["knee_translation_K"] = translation
     log["force_measured"] = f
-    return knee_metrics(
-        log["state_t"],
-        log["pose_desired"][:, 0],
-        angle,
-        log["force_desired"][:, :3],
-        f,
-        t_start=handles.task.t_task_start_s,
-        t_end=handles.task.t_task_end_s,
-    )
+    angle_d, f_d = log["pose_desired"][:, 0], log["force_desired"][:, :3]
+    return knee_metrics(log["state_t"], angle_d, angle, f_d, f, *handles.task.window)
 
 
 KNEE = ExperimentSpec(

@@ -94,6 +94,23 @@ def _stats(err: np.ndarray) -> tuple[float, float, float]:
     return float(np.max(err)), float(np.mean(err)), float(np.sqrt(np.mean(err**2)))
 
 
+def _error_measures(
+    name: str, err: np.ndarray, which: tuple[str, ...] = ("max", "mean", "rms")
+) -> dict[str, float]:
+    """``name.format(stat)`` -> the max, mean or RMS of an error signal."""
+    stats = dict(zip(("max", "mean", "rms"), _stats(err), strict=True))
+    return {name.format(k): stats[k] for k in which}
+
+
+def _force_measures(f_desired: np.ndarray, f_measured: np.ndarray) -> dict[str, float]:
+    """Force error measures of (m, k) signals: the Euclidean norm of f_d - f_a per sample
+    (|f_d - f_a| for one axis), and the largest measured magnitude."""
+    err = np.linalg.norm(f_desired - f_measured, axis=1)
+    out = _error_measures("force_error_{}_n", err)
+    out["force_measured_max_n"] = _stats(np.linalg.norm(f_measured, axis=1))[0]
+    return out
+
+
 def _prepare(
     t: np.ndarray,
     signals: Mapping[str, np.ndarray],
@@ -154,17 +171,9 @@ def contact_metrics(
     if s["f_desired"].shape[1] != 1 or s["f_measured"].shape[1] != 1:
         raise ValueError("f_desired and f_measured must be scalar signals (N,)")
     pos_err_mm = 1e3 * np.linalg.norm(s["x_desired"] - s["x_actual"], axis=1)
-    force_err = np.abs(s["f_desired"][:, 0] - s["f_measured"][:, 0])
-    p_max, p_mean, _ = _stats(pos_err_mm)
-    f_max, f_mean, f_rms = _stats(force_err)
-    f_meas_max, _, _ = _stats(np.abs(s["f_measured"][:, 0]))
     return {
-        "position_error_max_mm": p_max,
-        "position_error_mean_mm": p_mean,
-        "force_error_max_n": f_max,
-        "force_error_mean_n": f_mean,
-        "force_error_rms_n": f_rms,
-        "force_measured_max_n": f_meas_max,
+        **_error_measures("position_error_{}_mm", pos_err_mm, ("max", "mean")),
+        **_force_measures(s["f_desired"], s["f_measured"]),
         "nonfinite_samples": dropped,
     }
 
@@ -204,18 +213,9 @@ def knee_metrics(
     if s["f_desired"].shape[1] != 3 or s["f_measured"].shape[1] != 3:
         raise ValueError("f_desired and f_measured must have shape (N, 3)")
     rot_err_deg = np.degrees(np.abs(s["angle_desired"][:, 0] - s["angle_actual"][:, 0]))
-    force_err = np.linalg.norm(s["f_desired"] - s["f_measured"], axis=1)
-    r_max, r_mean, r_rms = _stats(rot_err_deg)
-    f_max, f_mean, f_rms = _stats(force_err)
-    f_meas_max, _, _ = _stats(np.linalg.norm(s["f_measured"], axis=1))
     return {
-        "rotation_error_max_deg": r_max,
-        "rotation_error_mean_deg": r_mean,
-        "rotation_error_rms_deg": r_rms,
-        "force_error_max_n": f_max,
-        "force_error_mean_n": f_mean,
-        "force_error_rms_n": f_rms,
-        "force_measured_max_n": f_meas_max,
+        **_error_measures("rotation_error_{}_deg", rot_err_deg),
+        **_force_measures(s["f_desired"], s["f_measured"]),
         "nonfinite_samples": dropped,
     }
 

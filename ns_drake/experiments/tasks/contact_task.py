@@ -166,11 +166,4 @@ def make_contact_task(
     force = logo_force_profile(
         path, f_min=f_min, f_max=f_max, wavelength_m=wavelength_m, f_contact=f_contact
     )
-    return TaskTrajectories(
-        name="contact",
-        position=path,
-        force=force,
-        duration_s=path.end_time() + settle_s,
-        t_task_start_s=path.start_time(),
-        t_task_end_s=path.end_time(),
-    )
+    return TaskTrajectories.over_position("contact", path, force, settle_s)

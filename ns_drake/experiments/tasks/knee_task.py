@@ -132,11 +132,4 @@ def make_knee_task(
         t_start=t_start,
         signs=signs,
     )
-    return TaskTrajectories(
-        name="knee",
-        position=flexion,
-        force=force,
-        duration_s=duration,
-        t_task_start_s=flexion.start_time(),
-        t_task_end_s=flexion.end_time(),
-    )
+    return TaskTrajectories.over_position("knee", flexion, force, settle_s)

@@ -42,6 +42,26 @@ class TaskTrajectories:
     t_task_start_s: float
     t_task_end_s: float
 
+    @classmethod
+    def over_position(
+        cls, name: str, position: PiecewisePolynomial, force: PiecewisePolynomial, settle_s: float
+    ) -> TaskTrajectories:
+        """Measured over the position trajectory's time range, simulated ``settle_s`` past
+        its end (both experiments of the paper: the force lead-in is not measured)."""
+        return cls(
+            name=name,
+            position=position,
+            force=force,
+            duration_s=position.end_time() + settle_s,
+            t_task_start_s=position.start_time(),
+            t_task_end_s=position.end_time(),
+        )
+
+    @property
+    def window(self) -> tuple[float, float]:
+        """(t_task_start_s, t_task_end_s): where the measures are taken."""
+        return self.t_task_start_s, self.t_task_end_s
+
     def velocity(self) -> PiecewisePolynomial:
         """x_dot_d(t), the position feedforward."""
         return self.position.derivative()
