@@ -9,11 +9,18 @@ environment*. This system turns the first into the second:
     tau_tool_on_env = tau_flange_on_tool + p_SCm x m_tool g   (about the sensor origin)
 
 which is exact at rest and in contact (the tool's own inertia loads appear only while it
-accelerates, as on a real sensor). Bias and white Gaussian noise are added, then an
-optional PT1 filter; the result is held between samples (discrete state), so readers see
-a sampled sensor, never a direct feedthrough of the plant. Faults can be injected for
-robustness tests: NaN readings, and dropout (the last sample repeated, as when a field
-bus delivers no new data).
+accelerates, as on a real sensor). Bias and white Gaussian noise are added.
+
+Cost: the reading is split where the signals change. The weld reaction and the sensor's
+orientation change only at the plant's steps (1 kHz), so ``ForceTorqueSensor`` keeps
+that part in a cache entry that depends on its plant inputs alone (one Python evaluation
+per plant step), and adds the noise, which changes at the sensor rate (4 kHz), in a
+cheap output calculation. ``add_sampler`` then holds the reading between samples in a
+C++ ``ZeroOrderHold`` (or a discrete ``LinearSystem`` for the optional PT1), so readers
+see a sampled sensor, never a direct feedthrough of the plant, without a Python event
+at 4 kHz. Faults can be injected for robustness tests: NaN readings, and dropout (the
+last sample repeated, as when a field bus delivers no new data); they need the sampler
+to remember and to skip, so a run with a sensor fault samples with ``FaultySampler``.
 
 Wrench layout on every port: ``[fx, fy, fz, tx, ty, tz]`` (forces first, as F/T sensors
 report them; note this is the reverse of Drake's ``SpatialForce`` [torque; force]).
@@ -28,7 +35,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, Frame, JointIndex, ModelInstanceIndex
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import DiagramBuilder, LeafSystem, ValueProducer
+from pydrake.systems.primitives import LinearSystem, ZeroOrderHold
 
 from ns_drake._jit import jit
 
@@ -59,15 +67,15 @@ class SensorFaults:
 
 
 @jit
-def _tool_on_environment(tau_flange, f_flange, R_WS, weight_W, p_SCm, bias, std, noise):
-    """[f; tau] of the tool on the environment in S (module docstring), biased, noisy."""
+def _tool_on_environment(tau_flange, f_flange, R_WS, weight_W, p_SCm, bias):
+    """[f; tau] of the tool on the environment in S (module docstring), biased."""
     g_S = R_WS.T @ weight_W
     w = np.empty(6)
     w[:3] = f_flange + g_S
     w[3] = tau_flange[0] + p_SCm[1] * g_S[2] - p_SCm[2] * g_S[1]
     w[4] = tau_flange[1] + p_SCm[2] * g_S[0] - p_SCm[0] * g_S[2]
     w[5] = tau_flange[2] + p_SCm[0] * g_S[1] - p_SCm[1] * g_S[0]
-    return w + bias + std * noise
+    return w + bias
 
 
 @jit
@@ -89,15 +97,15 @@ class ForceTorqueSensor(LeafSystem):
         - robot_state
         - noise
         output_ports:
-        - wrench_sensor
-        - wrench_world
+        - reading
 
     ``reaction_forces`` is the plant's reaction-force output (a list of SpatialForce by
     joint index). ``robot_state`` is the robot model instance's [q; v], used only for the
     sensor's orientation. ``noise`` is a 6-vector of unit-variance white noise (e.g. a
-    Drake ``RandomSource``), scaled here by the configured standard deviations, so a run is
-    reproducible from the Context's random seed. ``wrench_sensor`` is expressed in the
-    sensor frame, ``wrench_world`` in world; both are about the sensor frame origin.
+    Drake ``RandomSource`` at the sensor rate), scaled here by the configured standard
+    deviations, so a run is reproducible from the Context's random seed. ``reading`` is
+    [wrench in the sensor frame; the same in world] (12), about the sensor frame origin:
+    a direct feedthrough, to be sampled (``add_sampler``).
     """
 
     def __init__(
@@ -107,13 +115,10 @@ class ForceTorqueSensor(LeafSystem):
         robot: ModelInstanceIndex,
         weld_index: JointIndex,
         tool_bodies: list[BodyIndex],
-        rate_hz: float = 4000.0,
         noise_std_n: float = 0.0,
         noise_std_nm: float = 0.0,
         bias: np.ndarray | None = None,
-        filter_time_constant_s: float = 0.0,
         gravity_compensation: bool = True,
-        faults: SensorFaults | None = None,
     ) -> None:
         """
         Args:
@@ -121,12 +126,9 @@ class ForceTorqueSensor(LeafSystem):
             robot: the robot model instance (its positions fix the sensor pose).
             weld_index: the weld joint between flange (parent) and tool (child).
             tool_bodies: the bodies whose weight the sensor is calibrated for.
-            rate_hz: sampling rate.
             noise_std_n, noise_std_nm: white noise per force / torque axis.
             bias: constant 6-vector offset [N, Nm] added to the sensor-frame reading.
-            filter_time_constant_s: PT1 time constant, 0 for none.
             gravity_compensation: remove the tool weight (a calibrated sensor does).
-            faults: injected faults (NaN readings, dropout = the last sample repeated).
         """
         super().__init__()
         self._plant = plant
@@ -135,14 +137,8 @@ class ForceTorqueSensor(LeafSystem):
         weld = plant.get_joint(weld_index)
         self._weld_index = int(weld_index)
         self._frame: Frame = weld.frame_on_child()
-        self._period = 1.0 / rate_hz
         self._noise_std = np.r_[np.full(3, noise_std_n), np.full(3, noise_std_nm)]
         self._bias = np.zeros(6) if bias is None else np.asarray(bias, float).copy()
-        self._alpha = (
-            1.0
-            if filter_time_constant_s <= 0.0
-            else 1.0 - np.exp(-self._period / filter_time_constant_s)
-        )
         # Tool weight and its centre of mass in the sensor frame S, from the model itself
         # (what a calibration routine would identify).
         mass, p_SCm = 0.0, np.zeros(3)
@@ -159,8 +155,6 @@ class ForceTorqueSensor(LeafSystem):
         self._p_SCm = p_SCm
         self._weight_W = mass * GRAVITY
         self._nq = plant.num_positions(robot)
-        self._nan = faults.nan if faults is not None else _NEVER
-        self._dropout = faults.dropout if faults is not None else _NEVER
 
         nx = plant.num_positions(robot) + plant.num_velocities(robot)
         self._reaction_port = self.DeclareAbstractInputPort(
@@ -168,58 +162,47 @@ class ForceTorqueSensor(LeafSystem):
         )
         self._state_port = self.DeclareVectorInputPort("robot_state", nx)
         self._noise_port = self.DeclareVectorInputPort("noise", 6)
-        self._sensor_state = self.DeclareDiscreteState(6)
-        self._world_state = self.DeclareDiscreteState(6)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
-        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
-        self._wrench_sensor_port = self.DeclareStateOutputPort("wrench_sensor", self._sensor_state)
-        self._wrench_world_port = self.DeclareStateOutputPort("wrench_world", self._world_state)
+        # The noise-free part, [w_S (6); R_WS (9)]: recomputed only when the plant moves on.
+        self._clean = self.DeclareCacheEntry(
+            "tool-on-environment wrench in S without noise, and R_WS",
+            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(15)), calc=self._calc_clean),
+            {
+                self.input_port_ticket(self._reaction_port.get_index()),
+                self.input_port_ticket(self._state_port.get_index()),
+            },
+        )
+        self._reading_port = self.DeclareVectorOutputPort(
+            "reading",
+            12,
+            self._calc_reading,
+            prerequisites_of_calc={
+                self._clean.ticket(),
+                self.input_port_ticket(self._noise_port.get_index()),
+            },
+        )
 
     @property
     def tool_mass(self) -> float:
         """The calibrated tool mass [kg]."""
         return self._tool_mass
 
-    def _sample(self, context) -> tuple[np.ndarray, np.ndarray]:
-        """One reading: (wrench in the sensor frame with bias and noise, R_WS)."""
+    def _calc_clean(self, context, value) -> None:
         q = self._state_port.Eval(context)[: self._nq]
         self._plant.SetPositions(self._context, self._robot, q)
         R_WS = self._frame.CalcRotationMatrixInWorld(self._context).matrix()
         F = self._reaction_port.Eval(context)[self._weld_index]
-        noise = self._noise_port.Eval(context) if self._noise_port.HasValue(context) else _ZERO6
         w = _tool_on_environment(
-            F.rotational(),
-            F.translational(),
-            R_WS,
-            self._weight_W,
-            self._p_SCm,
-            self._bias,
-            self._noise_std,
-            noise,
+            F.rotational(), F.translational(), R_WS, self._weight_W, self._p_SCm, self._bias
         )
-        return w, R_WS
+        value.set_value(np.r_[w, R_WS.ravel()])
 
-    def _store(self, wrench_S: np.ndarray, R_WS: np.ndarray, state) -> None:
-        state.get_mutable_vector(self._sensor_state).SetFromVector(wrench_S)
-        state.get_mutable_vector(self._world_state).SetFromVector(_rotate_wrench(R_WS, wrench_S))
-
-    def _initialize(self, context, state) -> None:
-        # Start the filter at the first reading so a run does not begin with a transient.
-        w, R_WS = self._sample(context)
-        self._store(w, R_WS, state)
-
-    def _update(self, context, state) -> None:
-        t = context.get_time()
-        if self._dropout.active(t):
-            return  # A dropped-out sensor repeats its last sample (the bus delivers no news).
-        w, R_WS = self._sample(context)
-        if self._nan.active(t):
-            self._store(np.full(6, np.nan), R_WS, state)
-            return
-        prev = context.get_discrete_state(self._sensor_state).get_value()
-        if not np.all(np.isfinite(prev)):
-            prev = w  # Recovering from a fault: restart the filter at the fresh reading.
-        self._store(prev + self._alpha * (w - prev), R_WS, state)
+    def _calc_reading(self, context, output) -> None:
+        clean = self._clean.Eval(context)
+        noise = self._noise_port.Eval(context) if self._noise_port.HasValue(context) else _ZERO6
+        w_S = clean[:6] + self._noise_std * noise
+        out = output.get_mutable_value()
+        out[:6] = w_S
+        out[6:] = _rotate_wrench(np.ascontiguousarray(clean[6:].reshape(3, 3)), w_S)
 
     # Stored port handles, for builders that wire this system by hand.
     def get_reaction_forces_input_port(self):
@@ -231,11 +214,92 @@ class ForceTorqueSensor(LeafSystem):
     def get_noise_input_port(self):
         return self._noise_port
 
-    def get_wrench_sensor_output_port(self):
-        return self._wrench_sensor_port
-
-    def get_wrench_world_output_port(self):
-        return self._wrench_world_port
+    def get_reading_output_port(self):
+        return self._reading_port
 
 
-__all__ = ["ForceTorqueSensor", "GRAVITY", "SensorFaults", "Window"]
+class FaultySampler(LeafSystem):
+    """Samples a sensor reading, with injected faults and an optional PT1.
+
+    .. pydrake_system::
+
+        name: FaultySampler
+        input_ports:
+        - reading
+        output_ports:
+        - sampled
+
+    At each sample: during a ``dropout`` window nothing changes (the last sample is
+    repeated); during a ``nan`` window the sample is NaN; otherwise the reading passes
+    through the PT1 (restarted at the reading after a NaN). ``sampled`` is the held
+    sample (discrete state).
+    """
+
+    def __init__(self, *, size: int, period_s: float, alpha: float, faults: SensorFaults):
+        super().__init__()
+        self._alpha = alpha
+        self._faults = faults
+        self._reading = self.DeclareVectorInputPort("reading", size)
+        self._state = self.DeclareDiscreteState(size)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareStateOutputPort("sampled", self._state)
+
+    def _update(self, context, state) -> None:
+        t = context.get_time()
+        if self._faults.dropout.active(t):
+            return  # A dropped-out sensor repeats its last sample (the bus delivers no news).
+        if self._faults.nan.active(t):
+            state.get_mutable_vector(self._state).SetFromVector(np.full(self._state_size, np.nan))
+            return
+        w = self._reading.Eval(context)
+        prev = context.get_discrete_state(self._state).get_value()
+        if not np.all(np.isfinite(prev)):
+            prev = w  # Recovering from a fault: restart the filter at the fresh reading.
+        state.get_mutable_vector(self._state).SetFromVector(prev + self._alpha * (w - prev))
+
+    @property
+    def _state_size(self) -> int:
+        return self._reading.size()
+
+
+def add_sampler(
+    builder: DiagramBuilder,
+    reading,
+    *,
+    rate_hz: float,
+    filter_time_constant_s: float = 0.0,
+    faults: SensorFaults | None = None,
+    name: str = "ft_sampler",
+):
+    """A sampler at ``rate_hz`` for a reading port: what readers see is held between
+    samples, one sample old at each sample time (as a sensor on a field bus).
+
+    Without faults it is C++: a ``ZeroOrderHold``, or for a PT1 of time constant tau a
+    discrete ``LinearSystem`` x+ = (1 - a) x + a u, y = x, a = 1 - exp(-h / tau) (each
+    component filtered, the world-frame one in world). With faults, ``FaultySampler``.
+    Its state is the held sample; start it at the first reading (``Station``'s
+    ``set_initial_state`` does), so a run does not begin with a transient.
+    """
+    h = 1.0 / rate_hz
+    n = reading.size()
+    alpha = 1.0 if filter_time_constant_s <= 0.0 else 1.0 - np.exp(-h / filter_time_constant_s)
+    if faults is not None and (faults.nan.start_s >= 0.0 or faults.dropout.start_s >= 0.0):
+        sampler = FaultySampler(size=n, period_s=h, alpha=alpha, faults=faults)
+    elif alpha < 1.0:
+        eye = np.eye(n)
+        sampler = LinearSystem((1.0 - alpha) * eye, alpha * eye, eye, np.zeros((n, n)), h)
+    else:
+        sampler = ZeroOrderHold(h, n)
+    sampler = builder.AddNamedSystem(name, sampler)
+    builder.Connect(reading, sampler.get_input_port())
+    return sampler
+
+
+__all__ = [
+    "FaultySampler",
+    "ForceTorqueSensor",
+    "GRAVITY",
+    "SensorFaults",
+    "Window",
+    "add_sampler",
+]

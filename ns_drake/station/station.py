@@ -50,6 +50,7 @@ from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
     ConstantVectorSource,
+    Demultiplexer,
     MatrixGain,
     RandomSource,
 )
@@ -57,7 +58,7 @@ from pydrake.systems.primitives import (
 from ns_drake.config import Scenario
 from ns_drake.control import robot_velocity_indices
 from ns_drake.station.faults import add_soft_patch, add_surface_lift, connect_surface_drop
-from ns_drake.station.ft_sensor import ForceTorqueSensor, SensorFaults, Window
+from ns_drake.station.ft_sensor import ForceTorqueSensor, SensorFaults, Window, add_sampler
 
 MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 RX90B_URL = "package://ns_drake_models/rx90b/rx90b.urdf"
@@ -169,7 +170,7 @@ class Station(Diagram):
         if self.surface_joint is not None:
             connect_surface_drop(builder, plant, self.surface_joint, scenario.faults)
 
-        s = scenario.sensor
+        s, f = scenario.sensor, scenario.faults
         self.sensor = builder.AddNamedSystem(
             "ft_sensor",
             ForceTorqueSensor(
@@ -177,21 +178,10 @@ class Station(Diagram):
                 robot=self.rx90b,
                 weld_index=self.weld.index(),
                 tool_bodies=list(plant.GetBodyIndices(self.tool)),
-                rate_hz=s.rate_hz,
                 noise_std_n=s.noise_std_n,
                 noise_std_nm=s.noise_std_nm,
                 bias=np.r_[s.bias_n, s.bias_nm],
-                filter_time_constant_s=s.filter_time_constant_s,
                 gravity_compensation=s.gravity_compensation,
-                faults=SensorFaults(
-                    nan=Window(
-                        scenario.faults.sensor_nan.start_s, scenario.faults.sensor_nan.duration_s
-                    ),
-                    dropout=Window(
-                        scenario.faults.sensor_dropout.start_s,
-                        scenario.faults.sensor_dropout.duration_s,
-                    ),
-                ),
             ),
         )
         noise = builder.AddNamedSystem(
@@ -204,6 +194,19 @@ class Station(Diagram):
         builder.Connect(
             plant.get_state_output_port(self.rx90b), self.sensor.get_robot_state_input_port()
         )
+        # The sensor samples at its rate: what readers see is held between samples.
+        self.sensor_sampler = add_sampler(
+            builder,
+            self.sensor.get_reading_output_port(),
+            rate_hz=s.rate_hz,
+            filter_time_constant_s=s.filter_time_constant_s,
+            faults=SensorFaults(
+                nan=Window(f.sensor_nan.start_s, f.sensor_nan.duration_s),
+                dropout=Window(f.sensor_dropout.start_s, f.sensor_dropout.duration_s),
+            ),
+        )
+        wrench = builder.AddNamedSystem("ft_split", Demultiplexer([6, 6]))
+        builder.Connect(self.sensor_sampler.get_output_port(), wrench.get_input_port())
 
         # External forces: the knee's ligaments and whatever a user adds join in a
         # multiplexer, so neither has to know about the other.
@@ -247,8 +250,8 @@ class Station(Diagram):
         builder.ExportOutput(plant.get_state_output_port(self.rx90b), "rx90b.state")
         builder.ExportOutput(plant.get_state_output_port(), "plant.state")
         builder.ExportOutput(plant.get_net_actuation_output_port(self.rx90b), "rx90b.net_actuation")
-        builder.ExportOutput(self.sensor.get_wrench_sensor_output_port(), "ft_sensor.wrench")
-        builder.ExportOutput(self.sensor.get_wrench_world_output_port(), "ft_sensor.wrench_world")
+        builder.ExportOutput(wrench.get_output_port(0), "ft_sensor.wrench")
+        builder.ExportOutput(wrench.get_output_port(1), "ft_sensor.wrench_world")
         builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
         builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
         builder.ExportOutput(plant.get_reaction_forces_output_port(), "reaction_forces")
@@ -368,6 +371,7 @@ class Station(Diagram):
         port = self.GetInputPort("applied_spatial_force")
         if not port.HasValue(station_context):
             port.FixValue(station_context, port.Allocate())  # An empty list, typed.
+
 
 
 def make_station(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
