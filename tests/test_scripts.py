@@ -52,9 +52,28 @@ def compare_runs_ok(out: Path) -> None:
         assert status == "ok", f"{path.relative_to(out)}: status {status!r}"
 
 
+BENCHMARK_KEYS = {
+    "realtime_factor",
+    "plant_alone_ratio",
+    "plant_alone_held_ratio",
+    "python_floor_update_us",
+    "controller_over_floor",
+    "diffik_over_controller",
+    "bare_arm_wall_per_sim_s",
+    "contact_floor_over_bare_arm",
+    "system_share",
+    "machine",
+}
+
+
 def json_parses(out: Path) -> None:
-    """The benchmark's JSON file is valid JSON with the loop's real-time factor in it."""
-    assert "realtime_factor" in json.loads((out / "benchmark.json").read_text())
+    """The benchmark's JSON file is valid JSON with the figures of issues 6 and 14, and
+    each plant-alone floor is in contact as its full run is (a floor out of contact, as
+    the arm without its servo would be, makes every ratio against it meaningless)."""
+    result = json.loads((out / "benchmark.json").read_text())
+    assert BENCHMARK_KEYS <= result.keys(), f"missing {sorted(BENCHMARK_KEYS - result.keys())}"
+    for experiment, faces in result["contact_faces_at_end"].items():
+        assert faces["full"] > 0 and faces["plant_alone"] > 0, f"{experiment}: {faces}"
 
 
 def sweep_rows_ok(out: Path) -> None:
@@ -136,7 +155,7 @@ SHORT_RUNS = {
         ("table.md", "results.csv", "contact/null_space.json", "contact/null_space_series.npz"),
         compare_runs_ok,
     ),
-    # Its own smoke mode, without the time-step convergence study (~20 s alone).
+    # Its own smoke mode, without the time-step convergence study (10-20 s alone).
     "scripts/benchmark.py": ShortRun(
         ("--quick", "--skip-convergence", "--out", "{out}/benchmark.json"),
         ("benchmark.json",),
