@@ -424,14 +424,8 @@ def test_laxity_section_holds_the_protocol_the_laxity_scenarios_use_today():
         s = load_scenario(name)
         lax = s.laxity
         assert isinstance(lax, LaxityConfig)
-        # Today's protocol: load = task.force_max_n, preload = task.force_min_n,
-        # settle = task.pause_s, lead-in and flexion rate from task.*, the rest defaults.
-        assert (lax.load_n, lax.preload_n, lax.settle_s) == (
-            s.task.force_max_n,
-            s.task.force_min_n,
-            s.task.pause_s,
-        )
-        assert (lax.lead_in_s, lax.flexion_rate_deg_s) == (s.task.lead_in_s, 10.0)
+        # The protocol these scenarios ran before the section existed (then read from
+        # task.force_max_n, force_min_n, pause_s, lead_in_s and the script's defaults).
         assert lax == LaxityConfig(load_n=100.0, preload_n=20.0, settle_s=1.5, lead_in_s=1.5)
         assert lax.angles_deg == [0.0, 30.0, 60.0] and lax.excursion_limit_mm is None
     for name in ("station_demo", "contact_logo", "knee_flexion"):

@@ -151,12 +151,12 @@ def force_demands(s: Scenario) -> list[ForceDemand]:
     force_max_n; their magnitude depends on the trajectory's phases (46.7 N for
     knee_flexion's 30 N), so only its certain lower bound force_max_n is checked here and
     an experiment that knows its trajectory can call ``check_force_demand`` with the
-    exact peak. Laxity: the test load on one axis with the preload on the compression
-    axis (added to it when the test axis is compression). An environment of kind
+    exact peak. Laxity (instead of the task's): the test load on one axis with the preload
+    on the compression axis (added to it when the test axis is compression). An environment of kind
     "none" has no force task.
     """
     out = []
-    if s.environment.kind != "none":
+    if s.environment.kind != "none" and s.laxity is None:  # a laxity run has no task force
         f = s.task.force_max_n
         out.append(ForceDemand("task.force_max_n", f, f, f))
     if (lax := s.laxity) is not None:

@@ -48,19 +48,19 @@ def check_scenario(spec: ExperimentSpec, scenario: Scenario, task: TaskTrajector
             f"controller.kind: {kind!r} is not supported by the {spec.name} experiment; "
             f"allowed one of {', '.join(spec.controller_kinds)}"
         )
-    task = spec.make_task(scenario)
     force = task.force
-    t = np.union1d(
-        np.linspace(force.start_time(), force.end_time(), 4001), force.get_segment_times()
-    )
-    f_K = spec.force_directions(scenario).T @ force.vector_values(t)  # push forces in K
-    key, value = spec.force_demand_key, scenario
-    for part in key.split("."):
+    # A grid, the breaks and the segment midpoints: the task makers' segments peak at a
+    # break (ramps, holds) or at their middle (the logo's swings), so their peaks are exact.
+    breaks = np.asarray(force.get_segment_times())
+    t = np.linspace(force.start_time(), force.end_time(), 4001)
+    t = np.union1d(t, np.r_[breaks, 0.5 * (breaks[:-1] + breaks[1:])])
+    f_K = spec.force_directions(scenario).T @ force.vector_values(t)  # the push forces in K
+    value = scenario
+    for part in spec.force_demand_key.split("."):
         value = getattr(value, part)
-    peak = ForceDemand(
-        key, value, float(np.max(np.linalg.norm(f_K, axis=0))), float(np.max(np.abs(f_K)))
-    )
-    check_force_demand(scenario, peak)
+    # Read to 1 nN: a demand equal to its limit is allowed, whatever the last bits say.
+    norm, axis = (round(float(np.max(x)), 9) for x in (np.linalg.norm(f_K, axis=0), np.abs(f_K)))
+    check_force_demand(scenario, ForceDemand(spec.force_demand_key, value, norm, axis))
 
 
 def build(

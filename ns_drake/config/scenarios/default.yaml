@@ -188,12 +188,7 @@ knee_laxity: &knee_laxity
     integral_limit_ns: 0.0
     contact_threshold_n: 0.5
   task:
-    pause_s: 1.5
-    lead_in_s: 1.5
-    force_min_n: 20.0
-    force_max_n: 100.0
-    flexion_rate_deg_s: 10.0
-    approach_gap_m: 0.0
+    approach_gap_m: 0.0  # the protocol itself is the laxity section
   laxity:
     axis: anterior
     angles_deg: [0.0, 30.0, 60.0]

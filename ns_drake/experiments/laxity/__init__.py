@@ -26,16 +26,16 @@ x anterior, y medial, z proximal):
   u: minus the femur's knee-centre displacement in K along u, measured from its value at
   the start of the ramp. Anterior drawer, medial shift, ... are positive.
 * "Other forces held at zero": the two shear axes that are not tested are held at 0 N
-  and the compression axis at a compressive preload (``task.force_min_n``, 20 N; real
-  rigs use 10-50 N so that the condyles stay seated). With ``task.force_min_n = 0`` the
+  and the compression axis at a compressive preload (``laxity.preload_n``, 20 N; real
+  rigs use 10-50 N so that the condyles stay seated). With ``laxity.preload_n = 0`` the
   robot applies no net force but the test's, the pure zero version (the ligaments'
   pretension then carries the joint's contact force).
 
 The protocol is one TaskTrajectories per test axis: a lead-in at 0 deg, then for each
-flexion angle a quintic flexion move (peak ``task.flexion_rate_deg_s``), a settling hold
-(``task.pause_s``) in which the knee finds its neutral position (zero shear: the
+flexion angle a quintic flexion move (peak ``laxity.flexion_rate_deg_s``), a settling hold
+(``laxity.settle_s``) in which the knee finds its neutral position (zero shear: the
 ligaments' pretensions are not balanced at the nominal pose, so the femur moves a few
-mm), a quintic ramp 0 -> load (``task.force_max_n``), a hold at the peak and a ramp back
+mm), a quintic ramp 0 -> load (``laxity.load_n``), a hold at the peak and a ramp back
 to 0. One simulation per test axis keeps every force target of that run non-negative
 (see above); the angles run in sequence inside it. ``LaxityLoadLimiter`` is the rig's
 displacement limit: it takes the load back once the tibia has moved too far.
