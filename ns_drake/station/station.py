@@ -373,7 +373,6 @@ class Station(Diagram):
             port.FixValue(station_context, port.Allocate())  # An empty list, typed.
 
 
-
 def make_station(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
     """Builds the station Diagram for a scenario (see the module docstring)."""
     return Station(scenario, meshcat)
