@@ -14,9 +14,10 @@ reference loop to scale absolute numbers between machines.
 * ``ligaments_update_us``: one evaluation of the four ligaments' forces;
 * ``wall_per_sim_s``, ``realtime_factor``, ``plant_alone_ratio``: wall time per simulated
   second over one window after a warm-up (``window_s``) of the full experiment diagram
-  and of its plant-alone floor: the station's physics (its own C++ plant, scene graph,
-  servo and gravity feed-forward, cloned; none of our Python systems) replaying the full
-  run's logged command, so the floor has the run's contact (``contact_faces_at_end``);
+  and of its plant-alone floor: the station's physics (``make_station(...,
+  physics_only=True)``: plant, scene graph, servo, gravity feed-forward; none of our Python
+  systems, so no ligament forces on the knee) replaying the full run's logged command,
+  so the floor has the run's contact (``contact_faces_at_end``);
   ``plant_alone_held_ratio`` is against the former floor (the whole station held at the
   start pose pressed 3 mm along tool z, ligaments off: out of contact), same window;
 * ``bare_arm_wall_per_sim_s``: the arm alone (``station_demo``, no contact, constant
@@ -40,6 +41,7 @@ import os
 import platform
 import time
 from dataclasses import replace
+from functools import partial
 from importlib.metadata import version
 from pathlib import Path
 
@@ -63,8 +65,8 @@ from ns_drake.station.station import make_station
 
 SIMULATOR = "simulator (C++: plant, SAP, hydroelastic, framework)"
 FLOOR = (
-    "replay of the run's command: the station's physics (its C++ systems cloned, no Python "
-    "system) driven by the full run's logged command (500 Hz, first-order hold), same window"
+    "replay of the run's command: the station's physics (physics_only, no Python system) "
+    "driven by the full run's logged command (500 Hz, first-order hold), same window"
 )
 ERRORS = ("force_error_max_n", "force_error_mean_n")
 CONTACT_MEASURES = ("position_error_max_mm", "position_error_mean_mm", *ERRORS)
@@ -235,46 +237,6 @@ def ligament_cost(knee, n: int) -> dict:
 # ------------------------------------------------------------------ whole diagrams
 
 
-def physics_only(station) -> tuple[DiagramBuilder, object]:
-    """A builder with clones of the station's C++ systems that its plant depends on
-    (plant, scene graph, gravity feed-forward), wired as in the station, and the cloned
-    plant: the physics with none of our Python systems, taken from the station itself so
-    that no model setup is repeated here. A C++ system fed by a Python one (the knee's
-    force multiplexer, fed by the ligaments) is left out."""
-    systems = {s.get_name(): s for s in station.GetSystems()}
-    feeds = {
-        (dst.get_name(), int(i)): (src.get_name(), int(o))
-        for (dst, i), (src, o) in station.connection_map().items()
-    }
-
-    def sources(name: str) -> list[str | None]:
-        return [feeds.get((name, i), (None,))[0] for i in range(systems[name].num_input_ports())]
-
-    plant = station.plant.get_name()
-    keep, todo = {plant}, [plant]
-    while todo:  # Upstream of the plant, through C++ systems only.
-        for src in sources(todo.pop()):
-            if src and src not in keep and type(systems[src]).__module__.startswith("pydrake"):
-                keep.add(src)
-                todo.append(src)
-    dropped = True
-    while dropped:  # Without what has an input from outside (a Python system, an export).
-        dropped = {n for n in keep - {plant} if any(s not in keep for s in sources(n))}
-        keep -= dropped
-    builder = DiagramBuilder()
-    clones = {name: builder.AddNamedSystem(name, systems[name].Clone()) for name in keep}
-    for (dst, i), (src, o) in feeds.items():
-        if dst in keep and src in keep:
-            builder.Connect(clones[src].get_output_port(o), clones[dst].get_input_port(i))
-    # Drake 1.51's plant clone loses the actuators' PD gains (the servo): copy them.
-    for a in station.plant.GetJointActuatorIndices():
-        actuator = station.plant.get_joint_actuator(a)
-        if actuator.has_controller():
-            gains = actuator.get_controller_gains()
-            clones[plant].get_joint_actuator(a).set_controller_gains(gains)
-    return builder, clones[plant]
-
-
 def contact_faces(plant, root_context) -> int:
     """Hydroelastic contact polygons plus point contacts, as the plant last sampled them."""
     results = plant.get_contact_results_output_port().Eval(plant.GetMyContextFromRoot(root_context))
@@ -311,19 +273,15 @@ def timed_run(diagram, scenario, window, setup, stop_check=None, on_mark=None):
 def physics_wall(station, q0, command_source, window) -> tuple[float, int]:
     """The station's physics driven by ``command_source`` from rest at ``q0``: wall s per
     simulated s over the window, and the contact faces at its end."""
-    builder, plant = physics_only(station)
+    builder = DiagramBuilder()
+    physics = builder.AddSystem(make_station(station.scenario, physics_only=True))
     source = builder.AddSystem(command_source)
-    builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(station.rx90b))
+    builder.Connect(source.get_output_port(), physics.GetInputPort("rx90b.desired_state"))
     diagram = builder.Build()
     diagram.set_name("plant_alone")
-
-    def setup(root_context):
-        context = plant.GetMyMutableContextFromRoot(root_context)
-        plant.SetPositions(context, station.rx90b, q0)
-        plant.SetVelocities(context, station.rx90b, np.zeros(len(q0)))
-
+    setup = partial(physics.set_initial_state, q=q0)
     outcome, wall, span = timed_run(diagram, station.scenario, window, setup)
-    return wall / span, contact_faces(plant, outcome.context)
+    return wall / span, contact_faces(physics.plant, outcome.context)
 
 
 def held_wall(handles, window) -> float:

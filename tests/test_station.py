@@ -136,3 +136,18 @@ def test_station_exports_the_named_ports():
         assert station.HasOutputPort(name)
     assert station.GetInputPort("rx90b.desired_state").size() == 12
     assert station.GetOutputPort("ft_sensor.wrench").size() == 6
+
+
+def test_physics_only_station_has_the_physics_and_no_python_system():
+    """The benchmark's floor: the same plant and servo, none of our LeafSystems."""
+    full = make_station(load_scenario("knee_flexion"))
+    physics = make_station(load_scenario("knee_flexion"), physics_only=True)
+    ours = [s.get_name() for s in physics.GetSystems() if type(s).__module__.startswith("ns_")]
+    assert ours == []
+        for s in physics.GetSystems()
+    )
+    assert {"ligaments", "ft_sensor"} <= {s.get_name() for s in full.GetSystems()}
+    for port in ("rx90b.desired_state", "applied_spatial_force"):
+        assert physics.HasInputPort(port)
+    assert physics.HasOutputPort("rx90b.state") and not physics.HasOutputPort("ft_sensor.wrench")
+    assert physics.plant.num_positions() == full.plant.num_positions()

@@ -99,9 +99,16 @@ class Station(Diagram):
     Attributes give the pieces a controller is built from: ``plant`` (the station's own,
     for making private contexts), ``rx90b`` and ``tool`` model instances, ``tcp_frame``,
     ``sensor_frame``, ``environment`` (model instance or None) and ``sensor``.
+
+    ``physics_only=True`` builds the physics alone: the plant with its models, servo,
+    contact materials, gravity feed-forward and injected surface faults, none of the
+    Python systems (no F/T sensor, no ligaments, no Meshcat; no ``ft_sensor.*`` and
+    ``ligaments.state`` ports). ``scripts/benchmark.py`` times the diagrams against it.
     """
 
-    def __init__(self, scenario: Scenario, meshcat: Meshcat | None = None) -> None:
+    def __init__(
+        self, scenario: Scenario, meshcat: Meshcat | None = None, *, physics_only: bool = False
+    ) -> None:
         super().__init__()
         self.scenario = scenario
         builder = DiagramBuilder()
@@ -170,6 +177,66 @@ class Station(Diagram):
         if self.surface_joint is not None:
             connect_surface_drop(builder, plant, self.surface_joint, scenario.faults)
 
+        self.sensor = self.sensor_sampler = None
+        if not physics_only:
+            wrench = self._add_ft_sensor(builder, scenario)
+
+        # External forces: the knee's ligaments and whatever a user adds join in a
+        # multiplexer, so neither has to know about the other.
+        self.ligaments = None
+        if env.kind == "knee" and not physics_only:
+            self.ligaments = builder.AddNamedSystem("ligaments", self._make_ligaments(scenario))
+            builder.Connect(
+                plant.get_state_output_port(), self.ligaments.GetInputPort("plant_state")
+            )
+            forces = builder.AddNamedSystem(
+                "applied_forces", ExternallyAppliedSpatialForceMultiplexer(2)
+            )
+            builder.Connect(
+                self.ligaments.GetOutputPort("spatial_forces"), forces.get_input_port(0)
+            )
+            builder.Connect(forces.get_output_port(), plant.get_applied_spatial_force_input_port())
+            builder.ExportInput(forces.get_input_port(1), "applied_spatial_force")
+            builder.ExportOutput(self.ligaments.GetOutputPort("ligament_state"), "ligaments.state")
+        else:
+            builder.ExportInput(
+                plant.get_applied_spatial_force_input_port(), "applied_spatial_force"
+            )
+
+        if meshcat is not None and not physics_only:
+            # Meshcat only (no LCM publishers): the illustration geometry and the
+            # contact force arrows (hydroelastic and point).
+            MeshcatVisualizer.AddToBuilder(
+                builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 32)
+            )
+            # Look at the work area (the environment, or the flange's reach) from the front.
+            target = np.asarray(env.position_m) if env.kind != "none" else np.array([0.5, 0, 0.6])
+            meshcat.SetCameraPose(target + [0.75, -0.95, 0.55], target)
+            ContactVisualizer.AddToBuilder(
+                builder,
+                plant,
+                meshcat,
+                ContactVisualizerParams(publish_period=1 / 32, newtons_per_meter=200.0),
+            )
+
+        builder.ExportInput(plant.get_desired_state_input_port(self.rx90b), "rx90b.desired_state")
+        builder.ExportOutput(plant.get_state_output_port(self.rx90b), "rx90b.state")
+        builder.ExportOutput(plant.get_state_output_port(), "plant.state")
+        builder.ExportOutput(plant.get_net_actuation_output_port(self.rx90b), "rx90b.net_actuation")
+        if self.sensor is not None:
+            builder.ExportOutput(wrench.get_output_port(0), "ft_sensor.wrench")
+            builder.ExportOutput(wrench.get_output_port(1), "ft_sensor.wrench_world")
+        builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
+        builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
+        builder.ExportOutput(plant.get_reaction_forces_output_port(), "reaction_forces")
+        builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
+        builder.BuildInto(self)
+        self.set_name("station")
+
+    def _add_ft_sensor(self, builder: DiagramBuilder, scenario: Scenario):
+        """The F/T sensor on the tool weld, its noise and its sampler; returns the
+        demultiplexer whose outputs are [wrench in S] and [wrench in world]."""
+        plant = self.plant
         s, f = scenario.sensor, scenario.faults
         self.sensor = builder.AddNamedSystem(
             "ft_sensor",
@@ -207,57 +274,7 @@ class Station(Diagram):
         )
         wrench = builder.AddNamedSystem("ft_split", Demultiplexer([6, 6]))
         builder.Connect(self.sensor_sampler.get_output_port(), wrench.get_input_port())
-
-        # External forces: the knee's ligaments and whatever a user adds join in a
-        # multiplexer, so neither has to know about the other.
-        self.ligaments = None
-        if env.kind == "knee":
-            self.ligaments = builder.AddNamedSystem("ligaments", self._make_ligaments(scenario))
-            builder.Connect(
-                plant.get_state_output_port(), self.ligaments.GetInputPort("plant_state")
-            )
-            forces = builder.AddNamedSystem(
-                "applied_forces", ExternallyAppliedSpatialForceMultiplexer(2)
-            )
-            builder.Connect(
-                self.ligaments.GetOutputPort("spatial_forces"), forces.get_input_port(0)
-            )
-            builder.Connect(forces.get_output_port(), plant.get_applied_spatial_force_input_port())
-            builder.ExportInput(forces.get_input_port(1), "applied_spatial_force")
-            builder.ExportOutput(self.ligaments.GetOutputPort("ligament_state"), "ligaments.state")
-        else:
-            builder.ExportInput(
-                plant.get_applied_spatial_force_input_port(), "applied_spatial_force"
-            )
-
-        if meshcat is not None:
-            # Meshcat only (no LCM publishers): the illustration geometry and the
-            # contact force arrows (hydroelastic and point).
-            MeshcatVisualizer.AddToBuilder(
-                builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 32)
-            )
-            # Look at the work area (the environment, or the flange's reach) from the front.
-            target = np.asarray(env.position_m) if env.kind != "none" else np.array([0.5, 0, 0.6])
-            meshcat.SetCameraPose(target + [0.75, -0.95, 0.55], target)
-            ContactVisualizer.AddToBuilder(
-                builder,
-                plant,
-                meshcat,
-                ContactVisualizerParams(publish_period=1 / 32, newtons_per_meter=200.0),
-            )
-
-        builder.ExportInput(plant.get_desired_state_input_port(self.rx90b), "rx90b.desired_state")
-        builder.ExportOutput(plant.get_state_output_port(self.rx90b), "rx90b.state")
-        builder.ExportOutput(plant.get_state_output_port(), "plant.state")
-        builder.ExportOutput(plant.get_net_actuation_output_port(self.rx90b), "rx90b.net_actuation")
-        builder.ExportOutput(wrench.get_output_port(0), "ft_sensor.wrench")
-        builder.ExportOutput(wrench.get_output_port(1), "ft_sensor.wrench_world")
-        builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
-        builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
-        builder.ExportOutput(plant.get_reaction_forces_output_port(), "reaction_forces")
-        builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
-        builder.BuildInto(self)
-        self.set_name("station")
+        return wrench
 
     # -----------------------------------------------------------------------------------
 
@@ -373,6 +390,8 @@ class Station(Diagram):
             port.FixValue(station_context, port.Allocate())  # An empty list, typed.
 
 
-def make_station(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
+def make_station(
+    scenario: Scenario, meshcat: Meshcat | None = None, *, physics_only: bool = False
+) -> Station:
     """Builds the station Diagram for a scenario (see the module docstring)."""
-    return Station(scenario, meshcat)
+    return Station(scenario, meshcat, physics_only=physics_only)
