@@ -144,8 +144,6 @@ def test_physics_only_station_has_the_physics_and_no_python_system():
     physics = make_station(load_scenario("knee_flexion"), physics_only=True)
     ours = [s.get_name() for s in physics.GetSystems() if type(s).__module__.startswith("ns_")]
     assert ours == []
-        for s in physics.GetSystems()
-    )
     assert {"ligaments", "ft_sensor"} <= {s.get_name() for s in full.GetSystems()}
     for port in ("rx90b.desired_state", "applied_spatial_force"):
         assert physics.HasInputPort(port)
