@@ -62,6 +62,7 @@ class Constants(NamedTuple):
     v_max: np.ndarray  # The robot's joint speed limits times joint_speed_fraction.
     q_lo: np.ndarray  # The robot's joint position limits.
     q_hi: np.ndarray
+    max_force_n: float  # f_desired is saturated to this (the scenario's safety limit) [N].
     law: tuple  # The law's own options (a NamedTuple of its own; () for none).
 
 
@@ -71,7 +72,11 @@ def pt1_factor(tau: float, h: float) -> float:
 
 
 def make_constants(
-    setup: TaskSetup, gains: ControlGains, rate_hz: float, law: tuple = ()
+    setup: TaskSetup,
+    gains: ControlGains,
+    rate_hz: float,
+    law: tuple = (),
+    max_force_n: float = np.inf,
 ) -> Constants:
     """The kernel's constants for ``setup`` and ``gains`` at ``rate_hz``."""
     h = 1.0 / rate_hz
@@ -82,6 +87,7 @@ def make_constants(
     }
     return Constants(
         **as_they_are,
+        max_force_n=float(max_force_n),
         alpha_force=pt1_factor(gains.force_filter_s, h),
         alpha_null=pt1_factor(gains.null_space_filter_s, h),
         h=h,
@@ -120,6 +126,25 @@ class Head(NamedTuple):
 
 
 # -------------------------------------------------------------------- the pieces
+
+
+@jit
+def all_finite(x: np.ndarray, f: np.ndarray) -> bool:
+    """Whether every entry of ``x`` and of ``f`` is finite (neither NaN nor inf)."""
+    for v in x:
+        if not np.isfinite(v):
+            return False
+    for v in f:
+        if not np.isfinite(v):
+            return False
+    return True
+
+
+@jit
+def saturate(f: np.ndarray, limit: float) -> np.ndarray:
+    """``np.minimum(f, limit)`` as numpy computes it, signed zeros and NaN included
+    (a NaN entry stays NaN; of two equal zeros the limit's sign wins)."""
+    return np.where((f < limit) | np.isnan(f), f, limit)
 
 
 @jit
@@ -233,8 +258,12 @@ def write_diagnostics(out, f_filt, df, integral, k, xdot_pt, weight, e, qdot_x, 
 
 @jit
 def head(C, J_W, R_WT, p_WT, R_W0, x_d, xdot_d, f_W, f_d, fdot_d, fstate) -> Head:
-    """The start of every update: the task in K and the force demand (see module doc)."""
+    """The start of every update: the task in K and the force demand (see module doc).
+
+    ``f_d`` is saturated to ``C.max_force_n`` here, so every law sees the same demand.
+    """
     m = C.D.shape[0]
+    f_d = saturate(f_d, C.max_force_n)
     J = jacobian_in_task_frame(J_W, C.R_KW)
     xdot_task, e = task_velocity(C, R_WT, p_WT, R_W0, x_d, xdot_d)
     f_meas = C.D @ (C.R_KW @ f_W)  # f_i = d_i . F

@@ -15,7 +15,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem
 
 from ns_drake.control.gains import ControlGains
-from ns_drake.control.kernel import Buffers, make_constants
+from ns_drake.control.kernel import Buffers, all_finite, make_constants
 from ns_drake.control.task import TaskSetup
 
 # Every controller's port block; each law's class docstring gets it after its summary
@@ -121,13 +121,13 @@ class TaskSpaceController(LeafSystem):
         self._nq = plant.num_positions(setup.robot)
         self._nv = plant.num_velocities(setup.robot)
         self._vcols = setup.velocity_indices()  # The robot's columns of the Jacobian.
-        self._C = make_constants(setup, gains, rate_hz, options)
+        self._C = make_constants(setup, gains, rate_hz, options, max_force_n)
         self._X_WK = setup.X_WK
         self._R_KW = self._C.R_KW
         self._D = self._C.D
         self._mf = setup.num_force_axes
         self._h = self._C.h
-        self._f_limit = float(max_force_n)
+        self._zero3 = np.zeros(3)  # The TCP itself: the Jacobian's point in its frame.
         self._stop_ramp_s = float(stop_ramp_s)
 
         n, mf = self._nv, self._mf
@@ -146,9 +146,14 @@ class TaskSpaceController(LeafSystem):
         self._stop_state = self.DeclareDiscreteState(2 + n)  # [stopped, t_stop, qdot_stop]
         self._layout = self._make_layout()
         self._diag = self.DeclareDiscreteState(self._layout["size"])
+        # The groups' numbers, as DiscreteValues.value() and get_mutable_value() take them.
+        self._cmd_index, self._force_index = int(self._cmd), int(self._force)
+        self._attitude_index, self._stop_index = int(self._attitude), int(self._stop_state)
+        self._diag_index = int(self._diag)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
-        # Buffers the compiled law writes into (copied into the Context right after).
+        # Where ``_step`` (one update on plain arrays, outside a Context) has the law
+        # write; the periodic update has it write into the update's state instead.
         self._out = Buffers(
             np.zeros(2 * n), np.zeros(2 * mf + n + extra_state), np.zeros(self._layout["size"])
         )
@@ -264,22 +269,14 @@ class TaskSpaceController(LeafSystem):
     def _kinematics(self, q: np.ndarray):
         """TCP rotation, position and spatial Jacobian [w; v] in world (robot columns)."""
         self._plant.SetPositions(self._context, self._robot, q)
-        X_WT = self._tcp.CalcPoseInWorld(self._context)
+        # One call for the pose (R and p are copied out of it, C-contiguous).
+        X_WT = self._tcp.CalcPoseInWorld(self._context).GetAsMatrix4()
         J_W = self._plant.CalcJacobianSpatialVelocity(
-            self._context,
-            JacobianWrtVariable.kV,
-            self._tcp,
-            np.zeros(3),
-            self._world,
-            self._world,
+            self._context, JacobianWrtVariable.kV, self._tcp, self._zero3, self._world, self._world
         )
         if J_W.shape[1] != self._nv:
             J_W = J_W[:, self._vcols]
-        return (
-            np.ascontiguousarray(X_WT.rotation().matrix()),
-            np.array(X_WT.translation()),
-            np.ascontiguousarray(J_W),
-        )
+        return X_WT[:3, :3].copy(), X_WT[:3, 3].copy(), np.ascontiguousarray(J_W)
 
     def _initialize(self, context, state) -> None:
         q = self._state_port.Eval(context)[: self._nq]
@@ -293,32 +290,40 @@ class TaskSpaceController(LeafSystem):
         state.get_mutable_vector(self._attitude).SetFromVector(R_WT.ravel())
 
     def _update(self, context, state) -> None:
+        # The Context's discrete state is read through one DiscreteValues (views, no
+        # copies); the law writes straight into the update's state (``state``), every
+        # entry of the command, force state and diagnostics.
+        held = context.get_discrete_state()
+        stopped = held.value(self._stop_index)
         x = self._state_port.Eval(context)
-        f_W = self._wrench_port.Eval(context)[:3].copy()
-        stopped = context.get_discrete_state(self._stop_state).get_value()
-        stop_asked = self._stop_port.HasValue(context) and self._stop_port.Eval(context)[0] > 0.5
-        finite = np.all(np.isfinite(x)) and np.all(np.isfinite(f_W))
-        if stopped[0] > 0 or stop_asked or not finite:
+        f_W = self._wrench_port.Eval(context)[:3]
+        if (
+            stopped[0] > 0
+            or (self._stop_port.HasValue(context) and self._stop_port.Eval(context)[0] > 0.5)
+            or not all_finite(x, f_W)
+        ):
             self._safe_stop(context, state, stopped)
             return
         R_WT, p_WT, J_W = self._kinematics(x[: self._nq])
-        f_d = np.minimum(self._f_port.Eval(context), self._f_limit)
-        self._step(
+        self._law(
+            self._C,
             J_W,
             R_WT,
             p_WT,
-            context.get_discrete_state(self._attitude).get_value().reshape(3, 3),
+            held.value(self._attitude_index).reshape(3, 3),
             self._x_port.Eval(context),
             self._xdot_port.Eval(context),
             f_W,
-            f_d,
+            self._f_port.Eval(context),  # saturated to max_force_n by the kernel's head
             self._fdot_port.Eval(context),
-            self._cmd_value(context),
-            context.get_discrete_state(self._force).get_value(),
+            held.value(self._cmd_index),
+            held.value(self._force_index),
+            Buffers(
+                state.get_mutable_value(self._cmd_index),
+                state.get_mutable_value(self._force_index),
+                state.get_mutable_value(self._diag_index),
+            ),
         )
-        state.get_mutable_vector(self._cmd).SetFromVector(self._out_cmd)
-        state.get_mutable_vector(self._force).SetFromVector(self._out_force)
-        state.get_mutable_vector(self._diag).SetFromVector(self._out_diag)
 
     def _safe_stop(self, context, state, stopped: np.ndarray) -> None:
         """Holds the command: the velocity ramps to zero, the position integrates it."""
