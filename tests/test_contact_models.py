@@ -19,6 +19,7 @@ import _model_checks as checks
 import numpy as np
 import pytest
 from modelgen.contact import femur_mass_properties, femur_replica_sdf, plateau_mesh, render
+from modelgen.mesh import grid
 from pydrake.geometry import AddRigidHydroelasticProperties, Box, ProximityProperties
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
@@ -26,6 +27,7 @@ from pydrake.multibody.tree import FixedOffsetFrame, PrismaticJoint
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from ns_drake.config import load_scenario
 from ns_drake.geometry.contact import (
     FemurReplicaParams,
     PlateauParams,
@@ -43,10 +45,18 @@ CONTACT = checks.MODELS / "contact"
 LOADS_N = (20.0, 40.0)
 # The paper's contact stiffness c [N/m] that the default modulus is designed for.
 DESIGN_STIFFNESS = 10e3
-# Allowed deviation of a measured stiffness from the design value: the tessellated condyle
-# (128 tetrahedra) is ~2 % softer than the exact ellipsoid and a secant over 20-40 N differs
-# from the tangent at 30 N by ~1 %.
+# Allowed deviation of a measured stiffness from the design value: at the design modulus the
+# tessellated condyle (32 tetrahedra) is ~6 % softer than the exact ellipsoid (the 128 of
+# before issue 14: ~4 %) and a secant over 20-40 N differs from the tangent at 30 N by ~1 %.
 STIFFNESS_TOL = 0.10
+# Resolution hint [m] of the 128-tetrahedra condyles that Table 1 and the gains were measured
+# on before issue 14: the reference of the contact scenario's calibrated modulus.
+FINE_MESH_HINT = 0.015
+# Loads [N] spanning the paper's 10-50 N, and the allowed deviation of each of their secant
+# stiffnesses (10-30, 30-50 N) from the 128-tetrahedra condyles' at the design modulus: the
+# calibration of issue 14 (quasi-static, per 10 N: -3.4 to +3.5 %).
+CALIBRATION_LOADS_N = (10.0, 30.0, 50.0)
+CALIBRATION_TOL = 0.03
 # Plant settings of the station (design.md): 1 ms step, SAP or Lagged.
 TIME_STEP = 1e-3
 # Edge of the rigid cube whose top face is the flat plane of the held-femur test [m].
@@ -58,14 +68,19 @@ SETTLE_CHUNK_S = 0.1
 SETTLE_MAX_S = 2.0
 # Rest: a rocking of this speed at 6 Hz moves the tips by < 10 um, i.e. < 0.1 N of force.
 REST_SPEED = 3e-4  # [m/s] and [rad/s]
-# The initial depth of the medial condyle is the closed-form equilibrium plus this offset
-# [m]: the tessellated condyle's faceted tip sits ~0.5 mm deeper than the exact ellipsoid at
-# equal force. A close start keeps the contact transient (and the test) short.
-TESSELLATION_DEPTH_OFFSET = 0.0005
+# The initial depth of the medial condyle is the closed-form equilibrium plus an offset [m]:
+# the tessellated condyle's faceted tip sits deeper than the exact ellipsoid at equal force,
+# ~1.7 mm with 32 tetrahedra (hint above 0.0225 m), ~0.5 mm with 128. A close start keeps the
+# contact transient (and the test) short.
+COARSE_MESH_MIN_HINT = 0.0225
+TESSELLATION_DEPTH_OFFSET = {"32 tetrahedra": 0.0017, "128 tetrahedra": 0.0005}
 # Working region of the logo path (|x|, |y| bounds of the tcp) and the largest surface slope
 # allowed there: the compartments and ridge are gentle, the walls start outside.
 WORK_X, WORK_Y = 0.13, 0.09
 MAX_WORK_SLOPE = 0.25
+# Largest rounding of a coordinate in the OBJ, which stores micrometres [m] (and a float's
+# last bits).
+OBJ_ROUNDING_M = 0.5e-6 + 1e-12
 
 # Femur pointing down (tool axis = -world z): a half turn about y keeps body +y (medial) on
 # world +y, i.e. over the plateau's medial compartment.
@@ -95,10 +110,23 @@ def test_mesh_is_watertight_and_outward(obj_mesh):
 def test_plateau_height_matches_mesh(obj_mesh):
     vertices, faces = obj_mesh
     p = PlateauParams()
-    nx = round(p.length_x / p.grid_step) + 1
-    ny = round(p.width_y / p.grid_step) + 1
+    xs, ys = grid(p.length_x, p.width_y, p.grid_step)
+    # The 8 mm grid does not divide the 0.30 m width (38 cells of 7.89 mm), so the OBJ's y
+    # (1 um precision) is rounded too, and on the walls (slope up to ~1.5) that alone moves
+    # the height by ~0.7 um. So: every top vertex lies on a node of the generator's grid
+    # (within the OBJ's rounding), and its z is the height at that exact node.
+    top = vertices[vertices[:, 2] > -p.bottom_depth + 1e-9]
+    for stored, nodes in ((top[:, 0], xs), (top[:, 1], ys)):
+        nearest = np.abs(stored[:, None] - nodes[None, :]).min(axis=1)
+        assert nearest.max() <= OBJ_ROUNDING_M
+
+    def height_at_node(x, y):
+        ix = np.abs(x[:, None] - xs[None, :]).argmin(axis=1)
+        iy = np.abs(y[:, None] - ys[None, :]).argmin(axis=1)
+        return plateau_height(xs[ix], ys[iy])
+
     checks.assert_top_matches_height(
-        vertices, -p.bottom_depth, plateau_height, nx * ny, plateau_mesh(p), len(faces)
+        vertices, -p.bottom_depth, height_at_node, len(xs) * len(ys), plateau_mesh(p), len(faces)
     )
 
 
@@ -196,20 +224,27 @@ def _body_speed(plant, context, body) -> float:
     return max(np.abs(V.translational()).max(), np.abs(V.rotational()).max())
 
 
-def _press(approximation: str, loads, *, held_on_plane: bool):
+def _tessellation_depth_offset(femur: FemurReplicaParams) -> float:
+    coarse = femur.mesh_resolution_hint > COARSE_MESH_MIN_HINT
+    return TESSELLATION_DEPTH_OFFSET["32 tetrahedra" if coarse else "128 tetrahedra"]
+
+
+def _press(approximation: str, loads, *, held_on_plane: bool, femur=None):
     """Press the femur (tool axis down) with each total load; return rest results per load.
 
     held_on_plane=False: free femur on the plateau, load applied at the tcp.
     held_on_plane=True: femur on a prismatic z joint (orientation held like on the robot)
     over a rigid flat box whose top is at z = 0.
+    femur: parameters to load from generated SDF text (default: the committed file).
     """
-    femur = FemurReplicaParams()
+    from_text = femur
+    femur = femur or FemurReplicaParams()
     config = MultibodyPlantConfig(time_step=TIME_STEP, discrete_contact_approximation=approximation)
     results = []
     for load in loads:
         builder = DiagramBuilder()
         plant, _ = AddMultibodyPlant(config, builder)
-        _load_models(plant, with_plateau=not held_on_plane)
+        _load_models(plant, with_plateau=not held_on_plane, femur=from_text)
         body = plant.GetBodyByName("femur_replica")
         R_down = RollPitchYaw(*FEMUR_DOWN_RPY).ToRotationMatrix()
         if held_on_plane:
@@ -245,7 +280,7 @@ def _press(approximation: str, loads, *, held_on_plane: bool):
             depth = condyle_plane_depth(
                 load / 2, femur.hydroelastic_modulus, femur.condyle_semi_axes
             )
-        depth += TESSELLATION_DEPTH_OFFSET
+        depth += _tessellation_depth_offset(femur)
         if held_on_plane:
             tip_m_W = R_down.multiply(femur.medial_center + [0.0, 0.0, femur.condyle_semi_axes[2]])
             plant.GetJointByName("lift").set_translation(context, -depth - tip_m_W[2])
@@ -287,6 +322,11 @@ def _secant_stiffness(results) -> float:
     return (hi["load"] - lo["load"]) / (lo["tcp_z"] - hi["tcp_z"])
 
 
+def _secants(results) -> np.ndarray:
+    """Secant stiffness [N/m] between each pair of consecutive loads."""
+    return np.array([_secant_stiffness(results[i : i + 2]) for i in range(len(results) - 1)])
+
+
 def _report(title: str, results) -> None:
     print(f"\n{title}")
     for r in results:
@@ -296,7 +336,7 @@ def _report(title: str, results) -> None:
             f"{r['depths'][0] * 1e3:.2f}/{r['depths'][1] * 1e3:.2f} mm, "
             f"settled in {r['sim_time']:.1f} s, wall {r['wall_per_sim_s']:.1f} s per simulated s"
         )
-    print(f"  secant stiffness {_secant_stiffness(results) / 1e3:.2f} kN/m")
+    print(f"  secant stiffness {np.round(_secants(results) / 1e3, 2)} kN/m")
 
 
 @pytest.mark.parametrize("approximation", ["sap", "lagged"])
@@ -329,6 +369,30 @@ def test_held_femur_on_plane_has_design_stiffness():
         assert r["n_surfaces"] == 2
         assert r["force_on_femur_W"][2] == pytest.approx(r["load"], rel=0.01)
     assert _secant_stiffness(results) == pytest.approx(DESIGN_STIFFNESS, rel=STIFFNESS_TOL)
+
+
+def test_scenario_modulus_keeps_the_stiffness_of_the_finer_mesh():
+    """The contact scenario's modulus makes the 32-tetrahedra condyles as stiff as the 128 ones.
+
+    Why: Table 1 and the paper's gains (c = 10 kN/m) were measured on the 128-tetrahedra
+    condyles at the design modulus; the coarser mesh (a third of the contact plant's cost) may
+    stand in for them only if the controller sees the same stiffness over the whole 10-50 N.
+    Held on a plane like on the robot; the coarse tip's 1.7 mm inset is a constant offset the
+    force loop absorbs, so only the slopes are compared.
+    """
+    modulus = load_scenario("contact_logo").environment.contact_modulus_pa
+    coarse = dataclasses.replace(FemurReplicaParams(), hydroelastic_modulus=modulus)
+    fine = dataclasses.replace(FemurReplicaParams(), mesh_resolution_hint=FINE_MESH_HINT)
+    assert coarse.mesh_resolution_hint > COARSE_MESH_MIN_HINT >= fine.mesh_resolution_hint
+    k = {}
+    for name, femur in (("32 tetrahedra", coarse), ("128 tetrahedra", fine)):
+        results = _press("sap", CALIBRATION_LOADS_N, held_on_plane=True, femur=femur)
+        _report(f"held femur on a plane, {name}, {femur.hydroelastic_modulus:.4g} Pa", results)
+        for r in results:
+            assert r["speed"] < REST_SPEED
+            assert r["force_on_femur_W"][2] == pytest.approx(r["load"], rel=0.01)
+        k[name] = _secants(results)
+    np.testing.assert_allclose(k["32 tetrahedra"], k["128 tetrahedra"], rtol=CALIBRATION_TOL)
 
 
 def test_modulus_override_through_sdf_text():

@@ -92,18 +92,24 @@ class FemurReplicaParams:
     # Hydroelastic modulus of the condyles [Pa]: modulus_for_stiffness(10e3, 30.0) = 1.997e5,
     # rounded. The pair held at fixed orientation on a rigid plane then has dF/ddelta = 10 kN/m
     # at 30 N (the paper's c). Measured in Drake 1.51.1 with the tessellation below (secant
-    # over 20-40 N, tests/test_contact_models.py): held level on a plane 9.6 kN/m (medial depth
-    # 5.9-8.0 mm; the faceted tip sits ~0.5 mm deeper than the exact ellipsoid), free femur
-    # on the two compartments 10.0 kN/m (depth 4.8-6.8 mm). Plain number in the SDF so that a
+    # over 20-40 N, tests/test_contact_models.py): held level on a plane 9.3 kN/m (medial depth
+    # 7.8-10.0 mm; the faceted tip sits ~1.7 mm deeper than the exact ellipsoid), free femur
+    # on the two compartments 9.8-10.0 kN/m (depth 6.7-8.8 mm). The contact scenario uses
+    # 2.17e5 instead, which gives this mesh the 128-tetrahedra mesh's stiffness at 2.0e5 (held
+    # on a plane 9.6 kN/m; see mesh_resolution_hint). Plain number in the SDF so that a
     # station can substitute it.
     hydroelastic_modulus: float = 2.0e5
     # Resolution hint [m] of the condyles' tetrahedral mesh. Drake refines an ellipsoid in
-    # discrete levels (measured for these semi-axes: hint 0.012-0.0225 m gives 128 tetrahedra,
-    # 0.006-0.0115 m gives 512, 0.0055 m and below 2048 or more).
-    # 128 keeps force-depth and force-position smooth (no kinks, monotonic k) at ~2.5 ms per
-    # contact query on the plateau mesh; 512 is 6 % closer to the exact ellipsoid force but
-    # costs ~7 ms, i.e. twice the wall time of every contact simulation.
-    mesh_resolution_hint: float = 0.015
+    # discrete levels (measured for these semi-axes: hint 0.023-0.03 m gives 32 tetrahedra,
+    # 0.012-0.0225 m 128, 0.006-0.0115 m 512, 0.045 m the bare octahedron).
+    # 32 is the coarsest level that keeps the force-depth curve: its faceted tip sits 1.7 mm
+    # inside the ellipsoid and its field is softer, which the contact scenario's modulus
+    # (2.17e5 Pa in default.yaml) makes up. On a plane the curve, shifted by the 1.7 mm, is
+    # then the 128-tetrahedra mesh's at 2.0e5 within 1.4 % over 10-50 N (secant stiffness
+    # per 10 N within 3.5 %; held level on the plateau -4 to +7 %). The contact plant step
+    # on the 8 mm plateau grid is 0.8 ms instead of 1.8 (128) or 2.8 (128 on the 4 mm grid),
+    # and the paper-length run's Table 1 measures stay within 2 % of the 128/4 mm ones.
+    mesh_resolution_hint: float = 0.03
     # Hunt-Crossley dissipation [s/m] (used by the TAMSI/Similar/Lagged approximations):
     # 2 * relaxation_time / depth(30 N) = 2 * 0.002 / 0.0069, so that both the HC and the
     # SAP (linear, relaxation time) models give the same damping near 30 N.
@@ -152,10 +158,13 @@ class PlateauParams:
     # Footprint: x (anterior-posterior) by y (medial-lateral).
     length_x: float = 0.40
     width_y: float = 0.30
-    # Heightfield grid step: 4 mm gives 16k triangles in all and ~230 under each contact
-    # patch (contact cost grows with the faces), while a dish (sigma 28-55 mm) spans tens of
-    # cells, so the facets deviate from the formula by < 0.05 mm there (0.6 mm on the walls).
-    grid_step: float = 0.004
+    # Heightfield grid step: 8 mm gives 4.3k triangles in all and ~100 contact polygons under
+    # each condyle (the contact query and SAP cost grow with them), while a dish (sigma 28-55
+    # mm) still spans 7-14 cells, so the facets deviate from the formula by < 0.15 mm where the
+    # logo is driven (2.1 mm on the walls). Measured against 4 mm (16k triangles, ~210
+    # polygons per condyle, < 0.05 mm): the contact plant step 1.7 vs 2.7 ms, the paper-length
+    # contact run's Table 1 measures within 0.1 %, the mean contact force 17.37 vs 17.34 N.
+    grid_step: float = 0.008
     # Bottom face of the closed mesh, below the frame origin.
     bottom_depth: float = 0.030
     # Compartments: Gaussian dishes centred at x = compartment_center_x and the given y

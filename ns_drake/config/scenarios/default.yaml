@@ -61,7 +61,7 @@ contact_logo:
   environment:
     kind: plateau
     position_m: [0.55, 0.0, 0.10]
-    contact_modulus_pa: 200000.0
+    contact_modulus_pa: 217000.0  # 32-tet condyles: the 128-tet stiffness at 2.0e5 (contact.py)
   controller:
     kind: null_space
     rate_hz: 4000.0
