@@ -12,7 +12,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from pydrake.common import RandomGenerator
 from pydrake.geometry import Meshcat
@@ -35,6 +35,15 @@ class RunOutcome:
         return self.simulator.get_context()
 
 
+class RunMonitor(Protocol):
+    """A system of the diagram that says when a run is over (e.g. a ``SafetyMonitor``)."""
+
+    def GetMyContextFromRoot(self, root_context: Any) -> Any: ...  # noqa: N802 (Drake's)
+
+    def run_finished(self, context: Any) -> str | None:
+        """The reason to end the run, read from the system's own context; None: go on."""
+
+
 def simulate(
     diagram: Diagram,
     duration: float,
@@ -43,7 +52,7 @@ def simulate(
     config: SimulatorConfig | None = None,
     progress: bool = True,
     setup: Callable[[Any], None] | None = None,
-    stop_check: Callable[[Any], str | None] | None = None,
+    stop_check: RunMonitor | Callable[[Any], str | None] | None = None,
     meshcat: Meshcat | None = None,
     record: Path | None = None,
 ) -> RunOutcome:
@@ -57,8 +66,11 @@ def simulate(
         progress: a progress bar on a terminal for runs of 2 s or longer.
         setup: ``setup(root_context)`` runs after the random context is set and before
             Initialize, e.g. to set the arm's start positions.
-        stop_check: ``stop_check(root_context)`` runs at every step (the simulator's monitor);
-            a string ends the run with that status (e.g. a safety monitor's reason).
+        stop_check: runs at every step (the simulator's monitor); a string ends the run with
+            that status (e.g. a safety monitor's reason). Either a ``RunMonitor`` system
+            of ``diagram`` (its ``run_finished`` reads its own context, looked up once per
+            run: it lives as long as the root context the simulator owns) or a callable
+            ``stop_check(root_context)``.
         meshcat, record: with both, the run is recorded and written to ``record`` as a
             self-contained HTML replay.
 
@@ -75,18 +87,20 @@ def simulate(
         setup(root_context)
     bar = _progress_bar(duration) if progress else None
     status = {"value": "ok"}
+    check = _bind_stop_check(stop_check, root_context)
+    succeeded = EventStatus.Succeeded()  # Returned by value: one object serves every step.
 
     def monitor(context) -> EventStatus:
         # Redraw the bar every 0.1 simulated seconds, not at every step.
         if bar is not None and context.get_time() - bar.n >= 0.1:
             bar.n = round(context.get_time(), 3)
             bar.refresh()
-        if stop_check is not None:
-            reason = stop_check(context)
+        if check is not None:
+            reason = check(context)
             if reason is not None:
                 status["value"] = reason
                 return EventStatus.ReachedTermination(diagram, reason)
-        return EventStatus.Succeeded()
+        return succeeded
 
     simulator.set_monitor(monitor)
     recording = meshcat is not None and record is not None
@@ -109,6 +123,15 @@ def simulate(
         Path(record).parent.mkdir(parents=True, exist_ok=True)
         Path(record).write_text(meshcat.StaticHtml())
     return RunOutcome(status["value"], root_context.get_time(), wall, simulator)
+
+
+def _bind_stop_check(stop_check, root_context) -> Callable[[Any], str | None] | None:
+    """``stop_check`` as a callable of the root context; a ``RunMonitor``'s own context is
+    looked up here, once, instead of at every step."""
+    if stop_check is None or not hasattr(stop_check, "run_finished"):
+        return stop_check
+    finished, own = stop_check.run_finished, stop_check.GetMyContextFromRoot(root_context)
+    return lambda _root_context: finished(own)
 
 
 def _progress_bar(duration: float):

@@ -283,10 +283,11 @@ class SafetyMonitor(LeafSystem):
         the whole stop). ``context`` is this system's own; ``ns_drake.sim.simulate`` takes
         the monitor itself as its ``stop_check`` and looks that context up once per run.
         """
-        s = self._value(context)
-        if s[_TRIPPED] <= 0:  # The usual case, at every step: one read of the state.
+        latched = context.get_discrete_state(self._state_index)
+        if latched.GetAtIndex(_TRIPPED) <= 0:  # The usual case, at every step.
             return None
-        if context.get_time() >= s[_T_TRIP] + self._config.stop_ramp_s + SETTLE_S:
+        end = latched.GetAtIndex(_T_TRIP) + self._config.stop_ramp_s + SETTLE_S
+        if context.get_time() >= end:
             return self.stop_reason(context)
         return None
 
