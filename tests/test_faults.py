@@ -154,6 +154,32 @@ def test_sensor_nan_gives_a_safe_stop_and_a_status():
     _assert_commands_finite(log)
 
 
+def test_the_monitor_as_stop_check_ends_the_run_at_the_same_step_as_a_callable():
+    # Given the SafetyMonitor itself, sim.simulate looks its context up once per run; the
+    # run must end at exactly the step where a callable that looks it up at every step
+    # ends it (and before the duration, i.e. the check ran at all).
+    nan = ["faults.sensor_nan.start_s=0.2", "faults.sensor_nan.duration_s=0.1"]
+    overrides = ["duration_s=0.6", *NOISELESS, *nan]
+    scenario = load_scenario("flat_contact", overrides=overrides)
+    ends = []
+    for as_system in (True, False):
+        cd = build(CONTACT, scenario, task=_flat_task(0.6))
+        m = cd.monitor
+        out = sim.simulate(
+            cd.diagram,
+            0.6,
+            seed=scenario.seed,
+            config=scenario.simulator,
+            progress=False,
+            setup=lambda c, cd=cd: cd.station.set_initial_state(c, cd.q0),
+            stop_check=m if as_system else lambda c, m=m: m.run_finished(m.GetMyContextFromRoot(c)),
+        )
+        ends.append((out.status, out.sim_time_s))
+    assert ends[0][0].startswith("safe stop at t = 0.20") and "NaN" in ends[0][0], ends
+    assert ends[0] == ends[1]
+    assert ends[0][1] < 0.6
+
+
 def test_sensor_dropout_is_detected_as_a_stuck_signal():
     out, log, _ = _run(
         "flat_contact",

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.common.value import AbstractValue, Value
@@ -31,6 +32,8 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, ValueProducer
+
+from ns_drake._jit import jit
 
 DEFAULT_TRANSITION_STRAIN = 0.06  # Blankevoort 1991 / OpenSim default eps_t [-].
 # Model value of the internal cache entry (lengths, strains, tensions, forces on the femur).
@@ -73,6 +76,61 @@ def blankevoort_tension(
     # Tension-only: zero when slack, and clipped so that a negative damping argument
     # could never make the rope push.
     return np.maximum(np.where(stretched, spring + damper, 0.0), 0.0)
+
+
+class RopeConstants(NamedTuple):
+    """The law's per-ligament constants as ``ligament_forces`` reads them ((n,) each)."""
+
+    inv_l0: np.ndarray  # 1 / slack length [1/m]
+    eps_t: float  # transition strain [-]
+    k: np.ndarray  # stiffness per unit strain [N] (0 for a disabled ligament)
+    k_toe: np.ndarray  # k / (2 eps_t)
+    k_offset: np.ndarray  # k eps_t / 2
+    c_rate: np.ndarray  # damping per unit lengthening rate, c / l0 [N s/m]
+
+
+@jit
+def _maximum(a: float, b: float) -> float:
+    """np.maximum(a, b) as numpy computes it (NaN wins; of two equal zeros, b's sign)."""
+    return a if a > b or np.isnan(a) else b
+
+
+@jit
+def _dot3(a0: float, a1: float, a2: float, b0: float, b1: float, b2: float) -> float:
+    """a . b summed in the order numpy's einsum sums three products (two SIMD lanes)."""
+    return (a0 * b0 + a2 * b2) + a1 * b1
+
+
+@jit
+def ligament_forces(L: RopeConstants, p_WF, p_WT, J: np.ndarray, v: np.ndarray):
+    """Lengths, strains, tensions (n,) and the forces on the femur (n, 3) in world.
+
+    ``p_WF``/``p_WT``: the insertions in world (3, n); ``J @ v``: the femur insertions'
+    velocities in the tibia frame, stacked. The law of ``blankevoort_tension`` with its
+    constants folded in: the strain clipped at zero makes the toe branch exactly 0 when
+    slack; the damper acts only while stretched and lengthening. A force on the femur lies
+    along the line to the tibia insertion, the tension its magnitude. Computed as the
+    numpy form before it did, bit for bit (``_maximum``, ``_dot3``).
+    """
+    n = p_WF.shape[1]
+    v_WF = J @ v  # stacked per insertion (gemv, as numpy computes it)
+    length, strain, tension = np.empty(n), np.empty(n), np.empty(n)
+    f_W = np.empty((n, 3))
+    for i in range(n):
+        d0, d1, d2 = p_WT[0, i] - p_WF[0, i], p_WT[1, i] - p_WF[1, i], p_WT[2, i] - p_WF[2, i]
+        length[i] = np.sqrt(_dot3(d0, d1, d2, d0, d1, d2))
+        inv_length = 1.0 / _maximum(length[i], 1e-12)
+        strain[i] = length[i] * L.inv_l0[i] - 1.0
+        e = _maximum(strain[i], 0.0)
+        spring = L.k_toe[i] * e * e if e < L.eps_t else L.k[i] * e - L.k_offset[i]
+        # dl/dt = u . d(d)/dt, with d(d)/dt = -v (the tibia insertions are fixed there).
+        v0, v1, v2 = v_WF[3 * i], v_WF[3 * i + 1], v_WF[3 * i + 2]
+        rate = -_dot3(d0, d1, d2, v0, v1, v2) * inv_length
+        damper = L.c_rate[i] * _maximum(rate, 0.0) * (1.0 if e > 0.0 else 0.0)
+        tension[i] = spring + damper
+        scale = tension[i] * inv_length
+        f_W[i, 0], f_W[i, 1], f_W[i, 2] = d0 * scale, d1 * scale, d2 * scale
+    return length, strain, tension, f_W
 
 
 def slack_length_from_reference_strain(reference_length: float, reference_strain: float) -> float:
@@ -180,24 +238,21 @@ class BlankevoortLigaments(LeafSystem):
         self._specs = list(ligaments)
         n = len(self._specs)
         self._n = n
-        self._eps_t = float(transition_strain)
         self._femur = femur_frame.body()
         self._tibia = tibia_frame.body()
         if self._femur.index() == self._tibia.index():
             raise ValueError("femur_frame and tibia_frame are attached to the same body")
 
-        # Per-ligament parameters as arrays so one evaluation is a few numpy calls. A
-        # disabled ligament gets zero stiffness and damping: its tension is then zero by
-        # the law itself, with no extra masking per call.
+        # Per-ligament parameters as arrays for the compiled law. A disabled ligament gets
+        # zero stiffness and damping: its tension is then zero by the law itself.
         self._enabled = np.array([s.enabled for s in self._specs], dtype=bool)
-        self._k = np.array([s.stiffness_n for s in self._specs], dtype=float) * self._enabled
-        self._c = np.array([s.damping_ns for s in self._specs], dtype=float) * self._enabled
-        self._l0 = np.array([s.slack_length_m for s in self._specs], dtype=float)
-        self._inv_l0 = 1.0 / self._l0
-        self._k_toe = self._k / (2.0 * self._eps_t)
+        k = np.array([s.stiffness_n for s in self._specs], dtype=float) * self._enabled
+        c = np.array([s.damping_ns for s in self._specs], dtype=float) * self._enabled
+        inv_l0 = 1.0 / np.array([s.slack_length_m for s in self._specs], dtype=float)
+        eps_t = float(transition_strain)
+        self._rope = RopeConstants(inv_l0, eps_t, k, k / (2.0 * eps_t), 0.5 * k * eps_t, c * inv_l0)
         # Insertion points converted once from the given (possibly offset) frames to the
-        # body frames, which is what the plant's poses and ExternallyAppliedSpatialForce
-        # refer to.
+        # body frames, which the plant's poses and ExternallyAppliedSpatialForce refer to.
         pf = np.array([s.p_femur for s in self._specs], dtype=float).reshape(n, 3)
         pt = np.array([s.p_tibia for s in self._specs], dtype=float).reshape(n, 3)
         self._p_F = _points_in_body(femur_frame, pf)
@@ -209,8 +264,6 @@ class BlankevoortLigaments(LeafSystem):
         self._tibia_frame = self._tibia.body_frame()
         self._world_frame = plant.world_frame()
         self._nq = plant.num_positions()
-        self._c_rate = self._c * self._inv_l0  # damping per unit lengthening rate [N s/m]
-        self._k_offset = 0.5 * self._k * self._eps_t
         self._enabled_idx = np.flatnonzero(self._enabled)
 
         # Pre-created force objects: body and application point never change, only F_Bq_W
@@ -221,11 +274,8 @@ class BlankevoortLigaments(LeafSystem):
         apply_femur = self._femur.index() != plant.world_body().index()
         apply_tibia = self._tibia.index() != plant.world_body().index()
         self._forces: list[ExternallyAppliedSpatialForce] = []
-        # Per enabled ligament: (force on the femur, force on the tibia), None for a side
-        # on the world body.
-        self._pairs: list[
-            tuple[ExternallyAppliedSpatialForce | None, ExternallyAppliedSpatialForce | None]
-        ] = []
+        # Per enabled ligament: (force on the femur, on the tibia), None on the world body.
+        self._pairs: list[tuple[ExternallyAppliedSpatialForce | None, ...]] = []
         for i in self._enabled_idx:
             pair = []
             for body, p_B, apply in (
@@ -309,11 +359,7 @@ class BlankevoortLigaments(LeafSystem):
     # ---------------------------------------------------------------- computation
 
     def _evaluate(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Lengths, strains, tensions (n,) and the forces on the femur (n, 3), in world.
-
-        A force on the femur lies along the line from its insertion to the tibia
-        insertion, with the tension as magnitude.
-        """
+        """Lengths, strains, tensions (n,) and the forces on the femur (n, 3), in world."""
         plant, ctx, world = self._plant, self._context, self._world_frame
         x = self._state_port.Eval(context)
         plant.SetPositionsAndVelocities(ctx, x)
@@ -328,20 +374,7 @@ class BlankevoortLigaments(LeafSystem):
         J = plant.CalcJacobianTranslationalVelocity(
             ctx, JacobianWrtVariable.kV, self._femur_frame, self._p_F_cols, self._tibia_frame, world
         )
-        v = (J @ x[self._nq :]).reshape(-1, 3)
-        d = (p_WT - p_WF).T
-        length = np.sqrt(np.einsum("ij,ij->i", d, d))
-        inv_length = 1.0 / np.maximum(length, 1e-12)
-        strain = length * self._inv_l0 - 1.0
-        # The law of blankevoort_tension with its constants folded in. Clipping the strain
-        # at zero makes the toe branch exactly 0 when slack; the damper acts only while
-        # stretched (strain > 0) and lengthening (rate > 0).
-        e = np.maximum(strain, 0.0)
-        spring = np.where(e < self._eps_t, self._k_toe * e * e, self._k * e - self._k_offset)
-        rate = -np.einsum("ij,ij->i", d, v) * inv_length  # dl/dt = u . d(d)/dt
-        damper = self._c_rate * np.maximum(rate, 0.0) * (e > 0.0)
-        tension = spring + damper
-        return length, strain, tension, d * (tension * inv_length)[:, None]
+        return ligament_forces(self._rope, p_WF, p_WT, J, x[self._nq :])
 
     def _calc_spatial_forces(self, context, output: AbstractValue) -> None:
         f_W = self._cache.Eval(context)[3]
