@@ -163,7 +163,7 @@ def simulate(
         meshcat=meshcat,
         record=record,
         setup=lambda context: handles.station.set_initial_state(context, handles.q0),
-        stop_check=lambda context: monitor.run_finished(monitor.GetMyContextFromRoot(context)),
+        stop_check=monitor,  # a RunMonitor: its latched stop ends the run
     )
     return outcome, handles.logs.arrays(outcome.context)
 
