@@ -120,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
         meshcat=meshcat,
         record=args.record,
         setup=lambda context: station.set_initial_state(context, q0),
-        stop_check=lambda c: monitor.run_finished(monitor.GetMyContextFromRoot(c)),
+        stop_check=monitor,  # the safety monitor ends the run at its latched stop
     )
     log = logs.arrays(outcome.context)
     L = controller.diagnostics_layout()
