@@ -3,18 +3,13 @@ can make before it builds anything, and the refusal as a script's one-line exit 
 
 from __future__ import annotations
 
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
+from _scripts import run_script
 
 from ns_drake.config import ScenarioError, load_scenario
 from ns_drake.experiments import CONTACT, EXPERIMENTS, KNEE, LAXITY, get_experiment
 from ns_drake.experiments.build import check_scenario
-
-REPO = Path(__file__).resolve().parents[1]
 
 
 def test_the_registry_holds_each_experiment_once_by_name():
@@ -68,18 +63,9 @@ def test_the_peak_is_read_along_the_push_directions():
 
 
 def test_a_script_exits_2_with_one_line_before_simulating():
-    proc = subprocess.run(
-        [
-            sys.executable,
-            str(REPO / "diagrams" / "knee_flexion.py"),
-            "--priority",
-            "position",
-            "--set",
-            "safety.max_force_n=40",
-            "--no-progress",
-        ],
-        capture_output=True,
-        text=True,
+    proc = run_script(
+        "diagrams/knee_flexion.py",
+        *("--priority", "position", "--set", "safety.max_force_n=40", "--no-progress"),
         timeout=120,
     )
     assert proc.returncode == 2, proc.stderr

@@ -12,6 +12,7 @@ import json
 
 import numpy as np
 import pytest
+from _scripts import run_script
 from pydrake.trajectories import PiecewisePolynomial
 
 from ns_drake import sim
@@ -305,28 +306,10 @@ def test_an_exception_or_ctrl_c_inside_the_run_ends_it_with_a_status(error, stat
 
 @pytest.mark.parametrize("fault", ["faults.sensor_nan.start_s=0.2"])
 def test_diagram_script_writes_results_with_the_stop_status(tmp_path, fault):
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    root = Path(__file__).resolve().parent.parent
-    proc = subprocess.run(
-        [
-            sys.executable,
-            str(root / "diagrams" / "contact_logo.py"),
-            "--duration",
-            "0.6",
-            "--out",
-            str(tmp_path),
-            "--no-progress",
-            "--set",
-            fault,
-            "--set",
-            "faults.sensor_nan.duration_s=1",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
+    proc = run_script(
+        "diagrams/contact_logo.py",
+        *("--duration", "0.6", "--out", str(tmp_path), "--no-progress"),
+        *("--set", fault, "--set", "faults.sensor_nan.duration_s=1"),
     )
     assert proc.returncode == 0, proc.stderr
     metrics = json.loads((tmp_path / "metrics.json").read_text())

@@ -12,12 +12,11 @@ from __future__ import annotations
 import csv
 import math
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from _scripts import run_script
 
 from ns_drake.config import ScenarioError
 from ns_drake.studies import cli, runner, sweep
@@ -269,19 +268,10 @@ def test_trials_share_seeds_and_surfaces_across_points_and_ids_are_stable():
 
 
 def test_script_exits_2_with_one_line_before_any_cluster_starts(tmp_path):
-    proc = subprocess.run(
-        [
-            sys.executable,
-            str(ROOT / "scripts" / "sweep.py"),
-            "--param",
-            "controller.T=0.1:0.3:3",
-            "--param",
-            "controller.Tee=1,2",
-            "--out",
-            str(tmp_path),
-        ],
-        capture_output=True,
-        text=True,
+    proc = run_script(
+        "scripts/sweep.py",
+        *("--param", "controller.T=0.1:0.3:3", "--param", "controller.Tee=1,2"),
+        *("--out", str(tmp_path)),
         timeout=60,
     )
     assert proc.returncode == 2
