@@ -18,8 +18,9 @@ DURATION = 3.5
 
 
 # Per case: the largest force error on the path [N] and position error [mm] allowed.
-# Measured (3.5 s, seed 0): soft 3.69 N / 0.014 mm, stiff 2.10 / 0.009, +4 mm 1.79 / 0.010,
-# -4 mm 1.79 / 0.015 (nominal: 1.79 / 0.012). The bounds are those plus ~40 % for the
+# Measured (3.5 s, seed 0, the contact model of issue 14): soft 3.67 N / 0.015 mm, stiff
+# 2.15 / 0.009, +4 mm 1.83 / 0.009, -4 mm 1.83 / 0.015 (nominal: 1.83 / 0.012); before it
+# (4 mm grid, 128 tetrahedra) 3.69 / 0.014, 2.10 / 0.009, 1.79 / 0.010, 1.79 / 0.015. The bounds are those plus ~40 % for the
 # force and 2x for the position (a few samples decide a maximum), far below the paper's
 # 12.35 N / 1.47 mm, so a regression of a few times fails.
 @pytest.mark.parametrize(
@@ -40,7 +41,7 @@ def test_stable_without_retuning(overrides, force_error_max_n, position_error_ma
     assert metrics["status"] == "ok"
     t, f, f_d = log["state_t"], log["force_measured"], log["force_desired"][:, 0]
     on_path = t > 2.0
-    # In contact all along the path (desired >= 10 N; measured minimum 9.56-9.98 N) ...
+    # In contact all along the path (desired >= 10 N; measured minimum 9.56-10.9 N) ...
     assert f[on_path].min() > 8.0
     # ... and tracking as well as measured on these surfaces.
     assert np.abs(f_d - f)[on_path].max() < force_error_max_n
