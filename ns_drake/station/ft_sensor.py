@@ -86,6 +86,14 @@ def _rotate_wrench(R_WS, w_S):
     return out
 
 
+@jit
+def _noisy_reading(clean, std, noise, out):
+    """out = [w_S + std * noise; R_WS (w_S + std * noise)] from clean = [w_S; R_WS]."""
+    w_S = clean[:6] + std * noise
+    out[:6] = w_S
+    out[6:] = _rotate_wrench(np.ascontiguousarray(clean[6:].reshape(3, 3)), w_S)
+
+
 class ForceTorqueSensor(LeafSystem):
     """Six-axis F/T sensor read from a weld joint's reaction force.
 
@@ -197,12 +205,9 @@ class ForceTorqueSensor(LeafSystem):
         value.set_value(np.r_[w, R_WS.ravel()])
 
     def _calc_reading(self, context, output) -> None:
-        clean = self._clean.Eval(context)
         noise = self._noise_port.Eval(context) if self._noise_port.HasValue(context) else _ZERO6
-        w_S = clean[:6] + self._noise_std * noise
         out = output.get_mutable_value()
-        out[:6] = w_S
-        out[6:] = _rotate_wrench(np.ascontiguousarray(clean[6:].reshape(3, 3)), w_S)
+        _noisy_reading(self._clean.Eval(context), self._noise_std, noise, out)
 
     # Stored port handles, for builders that wire this system by hand.
     def get_reaction_forces_input_port(self):
