@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import functools
 import math
 import time
 from pathlib import Path
@@ -48,11 +47,11 @@ from ns_drake import sim
 from ns_drake.config import LaxityConfig, ScenarioError
 from ns_drake.experiments import get_experiment
 from ns_drake.experiments.laxity import AXES, axis_labels, make_laxity_task
-from ns_drake.studies.cli import add_cluster_arguments
+from ns_drake.studies.cli import add_study_arguments, check_study_arguments
 from ns_drake.studies.plots import pyplot, save_figure
-from ns_drake.studies.results import RESULTS_CSV
-from ns_drake.studies.runner import Cluster, RunReport, run_trials
-from ns_drake.studies.runs import load_run, missing_run, run_folder, save_run
+from ns_drake.studies.results import finite_float
+from ns_drake.studies.runner import RunReport
+from ns_drake.studies.runs import load_run, missing_run, run_folder, run_script_trials
 from ns_drake.studies.trials import Trial
 
 KNEES = {"intact": "knee_laxity", "acl_deficient": "knee_laxity_acl_deficient"}
@@ -75,18 +74,15 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--axes", nargs="+", choices=list(AXES), default=list(AXES), help="test axes"
     )
-    add_cluster_arguments(parser, 1)
-    parser.add_argument("--fresh", action="store_true", help="run finished runs again")
+    add_study_arguments(parser, 1)
     return parser.parse_args(argv)
 
 
 def make_trials(args: argparse.Namespace) -> list[Trial]:
     """One trial per knee and test axis; a bad input exits 2 before anything runs."""
-    if args.workers is not None and args.workers < 1:
-        sim.exit_with_error(f"--workers {args.workers}: need at least 1")
     if any(s.partition("=")[0].strip() == "laxity.axis" for s in args.set):
         sim.exit_with_error("laxity.axis: the test axes are given by --axes")
-    scenario_file = None if args.scenario is None else str(Path(args.scenario).resolve())
+    scenario_file = check_study_arguments(args)
     knees = list(KNEES) if args.knee == "both" else [args.knee]
     spec = get_experiment("laxity")
     trials = []
@@ -116,56 +112,22 @@ def make_trials(args: argparse.Namespace) -> list[Trial]:
 def report_run(trial: Trial, row: dict) -> None:
     print(
         f"{trial.label('knee'):>13} {trial.label('axis'):>11}: status {row['status']}, "
-        f"{_num(row.get('sim_time_s')):.1f} s simulated in {_num(row.get('wall_time_s')):.1f} s",
+        f"{finite_float(row.get('sim_time_s')):.1f} s simulated in "
+        f"{finite_float(row.get('wall_time_s')):.1f} s",
         flush=True,
     )
-
-
-def _num(value) -> float:
-    """A measure read back from JSON: null (a measure that could not be taken) is NaN."""
-    return math.nan if value is None else float(value)
-
-
-def watched_run(args: argparse.Namespace, trial: Trial) -> dict:
-    """A run in this process with a live Meshcat and/or a recording per run."""
-    meshcat = sim.make_meshcat(args)
-    record = None
-    if args.record is not None:
-        tag = f"{trial.label('knee')}_{trial.label('axis')}"
-        record = args.record.with_name(f"{args.record.stem}_{tag}{args.record.suffix}")
-    metrics = save_run(
-        trial, args.out, meshcat=meshcat, record=record, progress=not args.no_progress
-    )
-    sim.wait_for_user(meshcat, args)
-    return metrics
 
 
 def run_all(args: argparse.Namespace, trials: list[Trial]) -> tuple[RunReport, set[str]]:
     """Runs what is not finished yet (everything when watched); returns the rows and the
     ids of the trials that ran now."""
-    watched = args.meshcat or args.record is not None
-    # Workers write the run folders themselves: an absolute path, whatever their cwd.
-    fn = functools.partial(save_run, out=str(args.out.resolve()))
-    if watched:
-        fn = functools.partial(watched_run, args)
     ran: set[str] = set()
 
     def on_row(trial: Trial, row: dict) -> None:
         ran.add(trial.trial_id)
         report_run(trial, row)
 
-    with Cluster(args.workers, args.scheduler, in_process=watched) as cluster:
-        report = run_trials(
-            trials,
-            args.out / RESULTS_CSV,
-            fn,
-            cluster=cluster,
-            progress=not args.no_progress,
-            retry_errors=True,
-            rerun=lambda t, row: watched or args.fresh or missing_run(args.out, t),
-            on_row=on_row,
-            desc="laxity",
-        )
+    report = run_script_trials(args, trials, desc="laxity", on_row=on_row)
     return report, ran
 
 
@@ -285,10 +247,10 @@ def format_table(entries: list[dict]) -> str:
     lines = [head, "-" * len(head)]
     for e in entries:
         lines.append(
-            f"{e['knee']:>13} {e['axis']:>11} {_num(e['flexion_deg']):>5.0f} "
-            f"{_num(e['load_n']):>7.1f} {_num(e['translation_mm']):>9.2f} "
-            f"{_num(e['stiffness_at_load_n_per_mm']):>6.1f} "
-            f"{_num(e['constraint_force_rms_n']):>12.2f} {str(e['limited']):>7}"
+            f"{e['knee']:>13} {e['axis']:>11} {finite_float(e['flexion_deg']):>5.0f} "
+            f"{finite_float(e['load_n']):>7.1f} {finite_float(e['translation_mm']):>9.2f} "
+            f"{finite_float(e['stiffness_at_load_n_per_mm']):>6.1f} "
+            f"{finite_float(e['constraint_force_rms_n']):>12.2f} {str(e['limited']):>7}"
         )
     return "\n".join(lines)
 

@@ -29,7 +29,6 @@ and per run DIR/<rig>/{metrics.json, log.npz, scenario.yaml, timeline.png}.
 from __future__ import annotations
 
 import argparse
-import functools
 import math
 import time
 from pathlib import Path
@@ -42,11 +41,10 @@ from ns_drake.experiments.laxity import AXES, laxity_force_directions
 from ns_drake.experiments.superposition import SUPERPOSITION, make_task
 from ns_drake.experiments.superposition.model import series_spring_error
 from ns_drake.station.station import LIGAMENT_NAMES, make_station
-from ns_drake.studies.cli import add_cluster_arguments
+from ns_drake.studies.cli import add_study_arguments, check_study_arguments
 from ns_drake.studies.plots import pyplot, save_figure
-from ns_drake.studies.results import RESULTS_CSV
-from ns_drake.studies.runner import Cluster, run_trials
-from ns_drake.studies.runs import load_run, missing_run, run_folder, save_run
+from ns_drake.studies.results import finite_float
+from ns_drake.studies.runs import load_run, missing_run, run_folder, run_script_trials
 from ns_drake.studies.trials import Trial
 
 SERVO_KEY = "superposition.servo_stiffness_scale"
@@ -60,15 +58,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     sim.add_common_arguments(parser, "knee_superposition")
     parser.add_argument("--servo-scales", nargs="+", type=float, default=[], metavar="S")
     parser.add_argument("--fixture-stiffness", nargs="+", type=float, default=[], metavar="K")
-    add_cluster_arguments(parser, 1)
-    parser.add_argument("--fresh", action="store_true", help="run finished runs again")
+    add_study_arguments(parser, 1)
     return parser.parse_args(argv)
 
 
 def make_trials(args: argparse.Namespace) -> list[Trial]:
     """One trial per rig setting; a bad input exits 2 before anything runs."""
-    if args.workers is not None and args.workers < 1:
-        sim.exit_with_error(f"--workers {args.workers}: need at least 1")
     swept = {a.partition("=")[0].strip() for a in args.set} & {SERVO_KEY, FIXTURE_KEY}
     if swept and (args.servo_scales or args.fixture_stiffness):
         sim.exit_with_error(f"{swept.pop()}: swept by --servo-scales / --fixture-stiffness")
@@ -76,7 +71,7 @@ def make_trials(args: argparse.Namespace) -> list[Trial]:
     settings += [((FIXTURE_KEY, k),) for k in args.fixture_stiffness]
     # A study needs both replays: the model's transected stiffness comes from them.
     sets = tuple(args.set) + (("superposition.compensated=true",) if settings else ())
-    scenario_file = None if args.scenario is None else str(Path(args.scenario).resolve())
+    scenario_file = check_study_arguments(args)
     trials, fixtures_checked = [], set()
     for params in settings or [()]:
         trial = Trial(
@@ -112,47 +107,15 @@ def run_all(args: argparse.Namespace, trials: list[Trial]):
     """Runs what is not finished yet (everything when watched); prints a line per run as
     it ends. Watched (``--meshcat``/``--record``: the intact phase is drawn, the replays
     are not) runs go one after the other in this process."""
-    watched = args.meshcat or args.record is not None
-    fn = functools.partial(save_run, out=str(args.out.resolve()))
-    if watched:
-        fn = functools.partial(watched_run, args)
 
     def on_row(trial: Trial, row: dict) -> None:
         print(
             f"{trial.label('rig'):>16}: status {row['status']}, "
-            f"{_num(row.get('wall_time_s')):.0f} s wall",
+            f"{finite_float(row.get('wall_time_s')):.0f} s wall",
             flush=True,
         )
 
-    with Cluster(args.workers, args.scheduler, in_process=watched) as cluster:
-        return run_trials(
-            trials,
-            args.out / RESULTS_CSV,
-            fn,
-            cluster=cluster,
-            progress=not args.no_progress,
-            retry_errors=True,
-            rerun=lambda t, row: watched or args.fresh or missing_run(args.out, t),
-            on_row=on_row,
-            desc="superposition",
-        )
-
-
-def watched_run(args: argparse.Namespace, trial: Trial) -> dict:
-    """A run in this process with a live Meshcat and/or a recording per run."""
-    meshcat = sim.make_meshcat(args)
-    record = None
-    if args.record is not None:
-        tag = trial.label("rig")
-        record = args.record.with_name(f"{args.record.stem}_{tag}{args.record.suffix}")
-    metrics = save_run(trial, args.out, meshcat=meshcat, record=record, progress=True)
-    sim.wait_for_user(meshcat, args)
-    return metrics
-
-
-def _num(value) -> float:
-    """A measure read back from JSON: null (not measured) is NaN."""
-    return math.nan if value is None else float(value)
+    return run_script_trials(args, trials, desc="superposition", on_row=on_row)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -209,17 +172,18 @@ def timeline_signals(log: dict, settings: dict) -> dict[str, np.ndarray]:
 # The printed table: (header, width, format, entry -> value).
 COLUMNS = (
     ("rig", 16, "s", lambda e: e["rig"]),
-    ("flex", 5, ".0f", lambda e: _num(e["flexion_deg"])),
+    ("flex", 5, ".0f", lambda e: finite_float(e["flexion_deg"])),
     ("replay", 11, "s", lambda e: "compensated" if e["compensated"] else "plain"),
-    ("in-situ N", 9, ".1f", lambda e: _num(e.get("in_situ_force_n"))),
-    ("true N", 7, ".1f", lambda e: _num(e.get("true_force_n"))),
-    ("err %", 6, ".1f", lambda e: _num(e.get("error_pct"))),
-    ("dir deg", 7, ".1f", lambda e: _num(e.get("direction_error_deg"))),
-    ("axis %", 6, ".1f", lambda e: _num(e.get("load_axis_error_pct"))),
-    ("bias %", 6, ".1f", lambda e: _num(e.get("compliance_bias_pct"))),
-    ("model %", 7, ".1f", lambda e: _num(e.get("model_error_pct"))),
-    ("ks/k0", 6, ".1f", lambda e: _num(e.get("transected_stiffness_ratio"))),
-    ("pose mm", 7, ".3f", lambda e: _num(e.get("pose_error_mm"))),
+    ("in-situ N", 9, ".1f", lambda e: finite_float(e.get("in_situ_force_n"))),
+    ("true N", 7, ".1f", lambda e: finite_float(e.get("true_force_n"))),
+    ("err %", 6, ".1f", lambda e: finite_float(e.get("error_pct"))),
+    ("dir deg", 7, ".1f", lambda e: finite_float(e.get("direction_error_deg"))),
+    ("axis %", 6, ".1f", lambda e: finite_float(e.get("load_axis_error_pct"))),
+    ("bias %", 6, ".1f", lambda e: finite_float(e.get("compliance_bias_pct"))),
+    ("model %", 7, ".1f", lambda e: finite_float(e.get("model_error_pct"))),
+    ("coupled %", 9, ".1f", lambda e: finite_float(e.get("coupled_model_error_pct"))),
+    ("ks/k0", 6, ".1f", lambda e: finite_float(e.get("transected_stiffness_ratio"))),
+    ("pose mm", 7, ".3f", lambda e: finite_float(e.get("pose_error_mm"))),
 )
 
 
@@ -233,31 +197,34 @@ def format_table(entries: list[dict]) -> str:
 
 
 def plot_errors(path: Path, entries: list[dict]) -> None:
-    """(a) The error against k_s / k_0 (system over transected joint stiffness along the
-    load axis) with the series-spring model -1 / (1 + k_s/k_0); (b) against the servo
+    """(a) The error against k_s,eff / k_0 (the system's stiffness along the load axis for
+    a force in the estimate's direction, over the transected joint's) with the
+    series-spring model -1 / (1 + k_s,eff/k_0); (b) against the servo
     stiffness scale (rigid-fixture runs); (c) the bones' overshoot along the load axis,
     measured against the one-spring and the 3-D series prediction."""
     plt = pyplot()
     fig, (left, middle, right) = plt.subplots(1, 3, figsize=(17, 4.8))
-    angles = sorted({_num(e["flexion_deg"]) for e in entries})
+    angles = sorted({finite_float(e["flexion_deg"]) for e in entries})
     colors = {a: f"C{i}" for i, a in enumerate(angles)}
-    ratios = [_num(e.get("transected_stiffness_ratio")) for e in entries]
+    ratios = [finite_float(e.get("coupled_stiffness_ratio")) for e in entries]
     finite = [r for r in ratios if np.isfinite(r) and r > 0]
     handles, labels = [], []
     if finite:
         rho = np.geomspace(min(finite) / 2, max(finite) * 2, 200)
         model = [100.0 * series_spring_error(r, 1.0) for r in rho]
         handles += left.plot(rho, model, "k-", lw=1.2)
-        labels.append("model -1/(1 + k_s/k_0)")
+        labels.append("model -1/(1 + k_s,eff/k_0)")
     for e, ratio in zip(entries, ratios, strict=True):
         if not (np.isfinite(ratio) and ratio > 0):
             continue
-        c = colors[_num(e["flexion_deg"])]
+        c = colors[finite_float(e["flexion_deg"])]
         if e["compensated"]:
-            left.plot(ratio, _num(e.get("error_pct")), "x", color=c, ms=7)
+            left.plot(ratio, finite_float(e.get("error_pct")), "x", color=c, ms=7)
         else:
-            left.plot(ratio, _num(e.get("error_pct")), "o", color=c, ms=6)
-            left.plot(ratio, _num(e.get("compliance_bias_pct")), "s", mfc="none", color=c, ms=7)
+            left.plot(ratio, finite_float(e.get("error_pct")), "o", color=c, ms=6)
+            left.plot(
+                ratio, finite_float(e.get("compliance_bias_pct")), "s", mfc="none", color=c, ms=7
+            )
     for style, label in (
         (dict(marker="o", ls=""), "|F| plain replay"),
         (dict(marker="s", mfc="none", ls=""), "load-axis bias (plain - compensated)"),
@@ -270,9 +237,9 @@ def plot_errors(path: Path, entries: list[dict]) -> None:
         labels.append(f"{a:g} deg")
     left.legend(handles, labels, fontsize=7, loc="lower right")
     left.set_xscale("log")
-    left.set_xlabel("k_s / k_0: system over transected joint stiffness, load axis")
+    left.set_xlabel("k_s,eff / k_0: system over transected joint stiffness, load axis")
     left.set_ylabel("error of the in-situ force [%]")
-    rigid = [e for e in entries if _num(e["fixture_stiffness"]) == 0.0]
+    rigid = [e for e in entries if finite_float(e["fixture_stiffness"]) == 0.0]
     for a in angles:
         for key, compensated, style in (
             ("error_pct", False, "o-"),
@@ -280,21 +247,21 @@ def plot_errors(path: Path, entries: list[dict]) -> None:
             ("error_pct", True, "x--"),
         ):
             rows = sorted(
-                (_num(e["servo_stiffness_scale"]), _num(e.get(key)))
+                (finite_float(e["servo_stiffness_scale"]), finite_float(e.get(key)))
                 for e in rigid
-                if e["compensated"] == compensated and _num(e["flexion_deg"]) == a
+                if e["compensated"] == compensated and finite_float(e["flexion_deg"]) == a
             )
             if rows:
                 middle.plot(*zip(*rows, strict=True), style, color=colors[a], lw=1.0, mfc="none")
         rows = sorted(
             (
-                _num(e["servo_stiffness_scale"]),
+                finite_float(e["servo_stiffness_scale"]),
                 _along_load_axis(e, "bone_overshoot_mm"),
                 _along_load_axis(e, "series_overshoot_mm"),
                 _one_spring_overshoot_mm(e),
             )
             for e in rigid
-            if not e["compensated"] and _num(e["flexion_deg"]) == a
+            if not e["compensated"] and finite_float(e["flexion_deg"]) == a
         )
         if rows:
             x, measured, series_3d, one_spring = zip(*rows, strict=True)
@@ -332,7 +299,7 @@ def _along_load_axis(e: dict, key: str) -> float:
 
 def _one_spring_overshoot_mm(e: dict) -> float:
     """(E . d) / k_s [mm]: the overshoot a single spring along the load axis predicts."""
-    k_s = _num(e.get("system_stiffness_n_per_mm"))  # N/mm
+    k_s = finite_float(e.get("system_stiffness_n_per_mm"))  # N/mm
     return _along_load_axis(e, "in_situ_force_vector_n") / k_s
 
 

@@ -37,7 +37,11 @@ from ns_drake.experiments.superposition import (
     transected_scenario,
 )
 from ns_drake.experiments.superposition.measures import in_situ_measures, phase_signals, true_force
-from ns_drake.experiments.superposition.model import servo_compliance, system_stiffness
+from ns_drake.experiments.superposition.model import (
+    coupled_system_stiffness,
+    servo_compliance,
+    system_stiffness,
+)
 from ns_drake.experiments.superposition.protocol import (
     measurement_spans,
     record,
@@ -156,6 +160,40 @@ def test_the_series_spring_model_is_the_algebra_of_its_docstring():
     assert series_spring_error(1.0, 1.0) == -0.5
     assert series_spring_error(np.inf, 5.0) == 0.0
     assert series_spring_error(19.0, 1.0) == pytest.approx(-0.05)
+
+
+def test_the_coupled_spring_model_is_the_3d_series_solution_along_the_load_axis():
+    """Linear 3-D springs: a coupled system compliance C_s in series with the joint
+    (K_0 + K_l intact, K_0 transected). The replay's estimate is (I + K_0 C_s)^-1 L; its
+    load-axis component is the coupled single spring's, with k_0 the secant the replays
+    measure and k_s,eff = E_d / (d^T C_s E); the one spring with k_s = 1 / (d^T C_s d)
+    is not, unless C_s is isotropic."""
+    rng = np.random.default_rng(1)
+    d = np.array([-1.0, 0.0, 0.0])
+    one_spring_off = []
+    for _ in range(100):
+        A = rng.normal(size=(3, 3))
+        C_s = (A @ A.T + 0.2 * np.eye(3)) * 1e-5  # coupled, [m/N]
+        B = rng.normal(size=(3, 3))
+        K_0 = B @ B.T * 2e4 + np.diag([1e4, 1e4, 5e5])  # stiff in compression, [N/m]
+        G = rng.normal(size=(3, 3))
+        K_l = G @ G.T * 3e4
+        load = rng.uniform(-1.0, 1.0, 3) * 150.0
+        u_i = np.linalg.solve(K_0 + K_l, load)  # intact, under the force loop
+        x = u_i + C_s @ load  # the recorded set-point
+        u_r = np.linalg.solve(np.eye(3) + C_s @ K_0, x)  # replayed, transected
+        truth, estimate = K_l @ u_i, load - K_0 @ u_r
+        np.testing.assert_allclose(
+            estimate, np.linalg.solve(np.eye(3) + K_0 @ C_s, truth), rtol=1e-9, atol=1e-12
+        )
+        k_0 = (K_0 @ (u_r - u_i)) @ d / ((u_r - u_i) @ d)  # secant_stiffness's k_0
+        k_eff = coupled_system_stiffness(d, estimate, C_s @ estimate)
+        actual = (estimate @ d) / (truth @ d) - 1.0
+        assert actual == pytest.approx(series_spring_error(k_eff, k_0), rel=1e-8)
+        one_spring_off.append(abs(actual - series_spring_error(1.0 / (d @ C_s @ d), k_0)))
+    assert max(one_spring_off) > 0.05  # the coupling the one spring leaves out
+    isotropic = np.eye(3) * 1e-5
+    assert coupled_system_stiffness(d, load, isotropic @ load) == pytest.approx(1e5)
 
 
 def test_the_servo_compliance_follows_the_stiffness_scale_and_adds_the_fixture():
@@ -292,7 +330,8 @@ def soft_rig():
 def test_a_soft_rig_underestimates_and_the_bone_pose_loop_takes_the_bias_out(soft_rig):
     """Measured: plain -7.3 % (the bones 0.83 mm past the recorded pose), compensated
     +0.6 % (6 um from it); the load-axis bias, plain minus compensated, -5.85 pp against
-    the series-spring model's -6.09 % (k_s 132 N/mm, k_0 8.5 N/mm)."""
+    the series-spring model's -6.09 % (k_s 132 N/mm, k_0 8.5 N/mm) and the coupled
+    spring's -5.52 % (k_s,eff 146 N/mm)."""
     assert soft_rig["status"] == "ok"
     assert set(soft_rig["phases"]) == {"intact", "transected", "compensated"}
     plain, compensated = sorted(soft_rig["superposition"], key=lambda e: e["compensated"])
@@ -300,6 +339,7 @@ def test_a_soft_rig_underestimates_and_the_bone_pose_loop_takes_the_bias_out(sof
     assert abs(compensated["error_pct"]) < 2.0 and compensated["pose_error_mm"] < 0.02
     assert plain["compliance_bias_pct"] < -4.0
     assert abs(plain["compliance_bias_pct"] - plain["model_error_pct"]) < 1.5
+    assert abs(plain["compliance_bias_pct"] - plain["coupled_model_error_pct"]) < 1.5
     # The series part in 3-D: the bones go past the pose by C_s E (measured 0.836 mm,
     # predicted within 0.028 mm of it).
     measured, predicted = (

@@ -46,6 +46,24 @@ def check_workers(workers: int | None) -> None:
         raise SweepError(f"--workers {workers}: expected a whole number >= 1")
 
 
+def add_study_arguments(parser: argparse.ArgumentParser, default_workers: int | None) -> None:
+    """``add_cluster_arguments`` and ``--fresh``: a diagram script whose runs are a
+    resumable study (``DIR/results.csv``; ``--fresh`` runs finished runs again)."""
+    add_cluster_arguments(parser, default_workers)
+    parser.add_argument("--fresh", action="store_true", help="run finished runs again")
+
+
+def check_study_arguments(args: argparse.Namespace) -> str | None:
+    """Exits 2 with one line for a bad ``--workers``; returns ``--scenario`` as an absolute
+    path (a worker may run in another directory), or None."""
+    try:
+        check_workers(args.workers)
+    except SweepError as e:
+        print(f"error: {e}", file=sys.stderr)
+        raise SystemExit(2) from None
+    return None if args.scenario is None else str(Path(args.scenario).resolve())
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="sweep.py",

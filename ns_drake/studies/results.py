@@ -106,7 +106,7 @@ def results_frame(rows: Sequence[dict[str, Any]]) -> pd.DataFrame:
 # Summaries.
 
 
-def _number(value: Any) -> float:
+def finite_float(value: Any) -> float:
     """A finite number as float, anything else (None, a string, NaN, bool) as NaN."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         return math.nan
@@ -116,7 +116,7 @@ def _number(value: Any) -> float:
 def known_measures(rows: Sequence[dict[str, Any]], not_measures: Collection[str]) -> list[str]:
     """The columns that hold a finite number in some row, identity columns excepted."""
     skip = {"seed", "surface_offset_m", *ID_COLUMNS, *not_measures}
-    return sorted({k for r in rows for k, v in r.items() if not math.isnan(_number(v))} - skip)
+    return sorted({k for r in rows for k, v in r.items() if not math.isnan(finite_float(v))} - skip)
 
 
 def summarize(
@@ -144,7 +144,7 @@ def summarize(
     )
     codes: dict[tuple, int] = {}  # point -> its number, in plan order
     frame["_point"] = [codes.setdefault(tuple(p.items()), len(codes)) for p in points]
-    frame["_value"] = [_number(r.get(measure)) for r in rows]
+    frame["_value"] = [finite_float(r.get(measure)) for r in rows]
     groups = frame.groupby("_point", sort=False)
     stats = groups["_value"].agg(["size", "count", "mean", "std", "min", "max"])
     stats.loc[stats["count"] == 1, "std"] = 0.0

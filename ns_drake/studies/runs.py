@@ -11,14 +11,20 @@ Resuming with the runner then skips a trial only while its folder is still there
 
 from __future__ import annotations
 
+import argparse
+import functools
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ns_drake import sim
 from ns_drake.experiments import get_experiment, run
 from ns_drake.sim import write_results
+from ns_drake.studies.results import RESULTS_CSV
+from ns_drake.studies.runner import Cluster, RunReport, run_trials
 from ns_drake.studies.trials import Trial
 
 SCALARS = (bool, int, float, str, type(None))
@@ -76,3 +82,50 @@ def load_run(out: str | Path, trial: Trial) -> tuple[dict[str, Any], dict[str, n
     with np.load(folder / "log.npz") as data:
         log = {k: data[k] for k in data.files}
     return metrics, log
+
+
+def watched_run(args: argparse.Namespace, trial: Trial) -> dict[str, Any]:
+    """``save_run`` in this process with the script's live Meshcat (``--meshcat``) and/or
+    a recording per run (``--record FILE.html`` becomes ``FILE_<label values>.html``);
+    waits for the user before the next run."""
+    meshcat = sim.make_meshcat(args)
+    record = None
+    if args.record is not None:
+        tag = "_".join(str(v) for _, v in trial.labels) or trial.trial_id
+        record = args.record.with_name(f"{args.record.stem}_{tag}{args.record.suffix}")
+    metrics = save_run(
+        trial, args.out, meshcat=meshcat, record=record, progress=not args.no_progress
+    )
+    sim.wait_for_user(meshcat, args)
+    return metrics
+
+
+def run_script_trials(
+    args: argparse.Namespace,
+    trials: list[Trial],
+    *,
+    desc: str,
+    on_row: Callable[[Trial, dict], None],
+) -> RunReport:
+    """A diagram script's study (``add_study_arguments``): runs what is not finished in
+    ``args.out`` yet, or everything with ``--fresh``, on the script's cluster, each run
+    kept by ``save_run``. Watched (``--meshcat``/``--record``), every run goes again, one
+    after the other in this process (``watched_run``). ``on_row`` sees each row as its
+    run ends."""
+    watched = args.meshcat or args.record is not None
+    # Workers write the run folders themselves: an absolute path, whatever their cwd.
+    fn = functools.partial(save_run, out=str(Path(args.out).resolve()))
+    if watched:
+        fn = functools.partial(watched_run, args)
+    with Cluster(args.workers, args.scheduler, in_process=watched) as cluster:
+        return run_trials(
+            trials,
+            Path(args.out) / RESULTS_CSV,
+            fn,
+            cluster=cluster,
+            progress=not args.no_progress,
+            retry_errors=True,
+            rerun=lambda t, row: watched or args.fresh or missing_run(args.out, t),
+            on_row=on_row,
+            desc=desc,
+        )

@@ -54,6 +54,7 @@ from ns_drake.experiments.superposition.measures import (
     true_force,
 )
 from ns_drake.experiments.superposition.model import (
+    coupled_system_stiffness,
     series_spring_error,
     servo_compliance_matrix,
     system_stiffness,
@@ -96,7 +97,8 @@ def _model_entries(
     estimate: np.ndarray,
 ) -> dict[str, float | list[float]]:
     """The series-spring model's inputs, its predicted error [%] along the push direction
-    d and its 3-D overshoot check.
+    d (the one spring, and the coupled one with k_s,eff, see ``model``) and its 3-D
+    overshoot check.
 
     k_s: the arm's servo compliance C at the recorded pose in series with the fixture,
     along d; k_j: the intact joint's tangent stiffness (``tangent_stiffness``); k_0: the
@@ -125,6 +127,8 @@ def _model_entries(
         overshoot = mean_position(plain, span) - mean_position(at_pose, span)
     model = 0.0 if compensated else 100.0 * series_spring_error(k_s, k_0)
     predicted = C_s @ estimate
+    k_eff = coupled_system_stiffness(push, estimate, predicted)
+    coupled = 0.0 if compensated else 100.0 * series_spring_error(k_eff, k_0)
     if compensated:  # the overshoot check is the plain replay's
         overshoot = predicted = np.full(3, math.nan)
     return {
@@ -134,6 +138,9 @@ def _model_entries(
         "stiffness_ratio": k_s / k_j,
         "transected_stiffness_ratio": k_s / k_0,
         "model_error_pct": model,
+        "coupled_system_stiffness_n_per_mm": 1e-3 * k_eff,
+        "coupled_stiffness_ratio": k_eff / k_0,
+        "coupled_model_error_pct": coupled,
         "bone_overshoot_mm": [float(v) for v in 1e3 * overshoot],
         "series_overshoot_mm": [float(v) for v in 1e3 * predicted],
     }

@@ -32,9 +32,18 @@ past the recorded pose by C_s E (the system no longer carries the force vector E
 ``series_overshoot_mm`` predicts and ``bone_overshoot_mm`` measures; what the single
 spring gets wrong is the overshoot along the load axis, d^T C_s E instead of (E . d)/k_s,
 where C_s couples the load axis with the compression that the ligament's pull changed.
+
+The coupled single spring keeps one spring for the joint but lets the system's spring
+see that coupling: along d, E_d = L_d - k_0 u_d with u_d = d^T C_s E, so the model above
+holds with k_s replaced by the system's effective stiffness along d for a force in E's
+direction, k_s,eff = E_d / (d^T C_s E). It needs the estimate's direction (which a rig
+has: it is the measured difference vector), not its size; for an isotropic C_s (a
+fixture's spring) it is k_s.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
@@ -48,6 +57,19 @@ def series_spring_error(k_system: float, k_transected: float) -> float:
     if not np.isfinite(k_system):
         return 0.0
     return -k_transected / (k_system + k_transected)
+
+
+def coupled_system_stiffness(
+    push: np.ndarray, estimate: np.ndarray, overshoot: np.ndarray
+) -> float:
+    """k_s,eff [N/m] = E_d / (d^T C_s E): the system's stiffness along the push direction
+    d for a force in the estimate's direction, from the estimate E [N] and the series
+    overshoot C_s E [m] (see the module docstring). NaN if either is not finite or the
+    overshoot has no component along d."""
+    along = float(np.asarray(push) @ np.asarray(overshoot))
+    if not np.isfinite(along) or along == 0.0:
+        return math.nan
+    return float(np.asarray(push) @ np.asarray(estimate)) / along
 
 
 def servo_compliance_matrix(
