@@ -11,8 +11,9 @@ its constants (``ns_drake.control.kernel``). A law is a subclass that names its 
 from __future__ import annotations
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from ns_drake.control.gains import ControlGains
 from ns_drake.control.kernel import (
@@ -144,6 +145,17 @@ class TaskSpaceController(LeafSystem):
         self._f_port = self.DeclareVectorInputPort("f_desired", mf)
         self._fdot_port = self.DeclareVectorInputPort("fdot_desired", mf)
         self._stop_port = self.DeclareVectorInputPort("stop", 1)  # optional
+        # The TCP pose and Jacobian depend on robot_state alone, which changes at the
+        # plant's steps (1 kHz on the station), not at every update (4 kHz): a cache entry
+        # on that input, so Drake evaluates the kinematics once per new state.
+        self._kinematics_cache = self.DeclareCacheEntry(
+            "TCP rotation, position and spatial Jacobian in world",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make((np.eye(3), np.zeros(3), np.zeros((6, n)))),
+                calc=self._calc_kinematics,
+            ),
+            {self.input_port_ticket(self._state_port.get_index())},
+        )
 
         self._cmd = self.DeclareDiscreteState(2 * n)  # [q_cmd; qdot_cmd]
         # [f_filtered (m); integral of df (m); qdot_n filtered (n); F in K (3); own state]
@@ -287,6 +299,9 @@ class TaskSpaceController(LeafSystem):
             J_W = J_W[:, self._vcols]
         return X_WT[:3, :3].copy(), X_WT[:3, 3].copy(), np.ascontiguousarray(J_W)
 
+    def _calc_kinematics(self, context, value) -> None:
+        value.set_value(self._kinematics(self._state_port.Eval(context)[: self._nq]))
+
     def _initialize(self, context, state) -> None:
         q = self._state_port.Eval(context)[: self._nq]
         R_WT, _, _ = self._kinematics(q)
@@ -312,7 +327,7 @@ class TaskSpaceController(LeafSystem):
         ):
             self._safe_stop(context, state, stopped)
             return
-        R_WT, p_WT, J_W = self._kinematics(x[: self._nq])
+        R_WT, p_WT, J_W = self._kinematics_cache.Eval(context)
         self._law(
             self._C,
             J_W,
