@@ -68,14 +68,16 @@ class SensorFaults:
 
 @jit
 def _tool_on_environment(tau_flange, f_flange, R_WS, weight_W, p_SCm, bias):
-    """[f; tau] of the tool on the environment in S (module docstring), biased."""
+    """[w_S; R_WS] (15): w_S = [f; tau] of the tool on the environment in S (module
+    docstring), biased, and the sensor's orientation, row-major."""
     g_S = R_WS.T @ weight_W
-    w = np.empty(6)
-    w[:3] = f_flange + g_S
-    w[3] = tau_flange[0] + p_SCm[1] * g_S[2] - p_SCm[2] * g_S[1]
-    w[4] = tau_flange[1] + p_SCm[2] * g_S[0] - p_SCm[0] * g_S[2]
-    w[5] = tau_flange[2] + p_SCm[0] * g_S[1] - p_SCm[1] * g_S[0]
-    return w + bias
+    out = np.empty(15)
+    out[:3] = f_flange + g_S + bias[:3]
+    out[3] = tau_flange[0] + p_SCm[1] * g_S[2] - p_SCm[2] * g_S[1] + bias[3]
+    out[4] = tau_flange[1] + p_SCm[2] * g_S[0] - p_SCm[0] * g_S[2] + bias[4]
+    out[5] = tau_flange[2] + p_SCm[0] * g_S[1] - p_SCm[1] * g_S[0] + bias[5]
+    out[6:] = R_WS.ravel()
+    return out
 
 
 @jit
@@ -199,10 +201,11 @@ class ForceTorqueSensor(LeafSystem):
         self._plant.SetPositions(self._context, self._robot, q)
         R_WS = self._frame.CalcRotationMatrixInWorld(self._context).matrix()
         F = self._reaction_port.Eval(context)[self._weld_index]
-        w = _tool_on_environment(
-            F.rotational(), F.translational(), R_WS, self._weight_W, self._p_SCm, self._bias
+        value.set_value(
+            _tool_on_environment(
+                F.rotational(), F.translational(), R_WS, self._weight_W, self._p_SCm, self._bias
+            )
         )
-        value.set_value(np.r_[w, R_WS.ravel()])
 
     def _calc_reading(self, context, output) -> None:
         noise = self._noise_port.Eval(context) if self._noise_port.HasValue(context) else _ZERO6
