@@ -17,8 +17,13 @@ venv: $(STAMP)
 demo: $(STAMP)
 	$(PY) diagrams/contact_logo.py --record results/contact_logo/replay.html
 
+# One worker per core (at most 4), whole files per worker (--dist loadfile): a file's
+# module fixtures, most of them simulations, run once. `make test TEST_WORKERS=0` runs in
+# this process.
+TEST_WORKERS ?= auto
+
 test: $(STAMP) browser
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --maxprocesses 4 --dist loadfile
 
 # Headless Chromium (Debian `chromium`, ~15 s once, then a no-op) for tests/test_browser.py.
 # Where it cannot be installed (no apt-get, not root) the script says why and `make test`
