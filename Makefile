@@ -22,7 +22,10 @@ demo: $(STAMP)
 # this process.
 TEST_WORKERS ?= auto
 
+# The numba kernels are compiled into their on-disk cache first, the laws split over the
+# cores, so that the workers (and the scripts the tests start) load them.
 test: $(STAMP) browser
+	$(PY) scripts/precompile.py
 	$(PY) -m pytest -q -n $(TEST_WORKERS) --maxprocesses 4 --dist loadfile
 
 # Headless Chromium (Debian `chromium`, ~15 s once, then a no-op) for tests/test_browser.py.

@@ -203,6 +203,8 @@ SHORT_RUNS = {
         ("results.csv", "ablation.md"),
         ablation_rows_ok,
     ),
+    # With the cache warm (`make test` runs it before the suite) it only loads: seconds.
+    "scripts/precompile.py": ShortRun(("--jobs", "2")),
     # It installs software, so only its usage runs here; `make test` runs it for real.
     "scripts/install_chromium.sh": ShortRun(("--help",)),
 }
