@@ -291,6 +291,22 @@ def test_script_runs_briefly(script, started_runs):
         run.check(out)
 
 
+@pytest.mark.parametrize(
+    "script, flag",
+    [
+        ("diagrams/knee_laxity.py", "--workers"),
+        ("diagrams/knee_superposition.py", "--workers"),
+        ("scripts/precompile.py", "--jobs"),
+    ],
+)
+def test_a_process_count_below_one_exits_2_with_one_line(script, flag, tmp_path):
+    """No process count below 1 starts anything: exit 2, one line naming the flag."""
+    proc = run_script(script, [flag, "0"], tmp_path)
+    assert proc.returncode == 2, proc.stderr[-3000:]
+    assert proc.stderr.strip().splitlines() == [f"error: {flag} 0: expected a whole number >= 1"]
+    assert not (tmp_path / "results").exists()
+
+
 @pytest.mark.parametrize("script", DIAGRAMS)
 def test_diagram_rejects_a_bad_value_with_one_line(script, tmp_path):
     """A bad ``--set`` exits 2 before simulating, with one stderr line naming the key."""
