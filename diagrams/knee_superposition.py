@@ -37,7 +37,7 @@ import numpy as np
 
 from ns_drake import sim
 from ns_drake.experiments.build import check_scenario
-from ns_drake.experiments.laxity import AXES, laxity_force_directions
+from ns_drake.experiments.laxity import push_direction
 from ns_drake.experiments.superposition import SUPERPOSITION, make_task
 from ns_drake.experiments.superposition.model import series_spring_error
 from ns_drake.station.station import LIGAMENT_NAMES, make_station
@@ -154,8 +154,7 @@ def main(argv: list[str] | None = None) -> int:
 def timeline_signals(log: dict, settings: dict) -> dict[str, np.ndarray]:
     """Per phase the load along the push direction [N] and the transected ligament's
     tension (intact) over time: what DIR/log.npz keeps and the timeline draws."""
-    axis = settings["load_axis"]
-    push = laxity_force_directions(axis)[AXES[axis].index]
+    push = push_direction(settings["load_axis"])
     out = {}
     for phase, prefix in PHASES.items():
         if f"{prefix}wrench_world" in log:
@@ -284,17 +283,12 @@ def plot_errors(path: Path, entries: list[dict]) -> None:
     save_figure(fig, path, dpi=110)
 
 
-def _push(e: dict) -> np.ndarray:
-    axis = e["load_axis"]
-    return laxity_force_directions(axis)[AXES[axis].index]
-
-
 def _along_load_axis(e: dict, key: str) -> float:
     """An entry's 3-vector along its push direction (NaN if absent)."""
     value = e.get(key)
     if value is None or any(v is None for v in value):
         return math.nan
-    return float(np.asarray(value, dtype=float) @ _push(e))
+    return float(np.asarray(value, dtype=float) @ push_direction(e["load_axis"]))
 
 
 def _one_spring_overshoot_mm(e: dict) -> float:

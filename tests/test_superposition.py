@@ -210,8 +210,9 @@ def test_the_servo_compliance_follows_the_stiffness_scale_and_adds_the_fixture()
             nominal_task_frame(scenario),
             station.initial_positions(),
         )
-        frame = station.plant.GetFrameByName("knee_center", station.tool)
-        compliance.append(servo_compliance(station.plant, station.rx90b, frame, q, [-1, 0, 0]))
+        compliance.append(
+            servo_compliance(station.plant, station.rx90b, station.knee_frame, q, [-1, 0, 0])
+        )
     assert compliance[1] == pytest.approx(4.0 * compliance[0], rel=1e-9)
     # 160 Hz: ~2.1 N/um along x at the knee at 0 deg (measured 2111 N/mm at the hold).
     assert 1.5e6 < 1.0 / compliance[0] < 3e6
@@ -229,7 +230,7 @@ def test_the_fixture_is_a_spring_of_its_stiffness_at_the_knee_frame():
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario))
     plant = station.plant
-    tibia = plant.get_body(plant.GetBodyIndices(station.environment)[0])
+    tibia = station.environment_body
     clear = nominal_task_frame(scenario).multiply(RigidTransform([0.0, 0.0, 0.05]))
     q = solve_ik(plant, station.rx90b, station.tcp_frame, clear, station.initial_positions())
     hold = builder.AddSystem(ConstantVectorSource(np.r_[q, np.zeros(6)]))

@@ -39,12 +39,14 @@ def connect_controller(builder: DiagramBuilder, station: Station, controller: Le
 def add_safety_monitor(
     builder: DiagramBuilder,
     station: Station,
-    controller: LeafSystem,
+    controller: LeafSystem | None,
     X_WK: RigidTransform,
     force_directions: np.ndarray,
     safety: SafetyConfig,
 ) -> SafetyMonitor:
-    """A SafetyMonitor on the station's measurements, latching the controller's stop."""
+    """A SafetyMonitor on the station's measurements, latching the controller's stop (a
+    diagram without a controller, e.g. a pure position replay, ends the run on it through
+    the run loop's stop check only)."""
     monitor = builder.AddNamedSystem(
         "safety_monitor",
         SafetyMonitor(
@@ -60,7 +62,8 @@ def add_safety_monitor(
     builder.Connect(
         station.GetOutputPort("ft_sensor.wrench_world"), monitor.GetInputPort("wrench_world")
     )
-    builder.Connect(monitor.get_stop_output_port(), controller.GetInputPort("stop"))
+    if controller is not None:
+        builder.Connect(monitor.get_stop_output_port(), controller.GetInputPort("stop"))
     return monitor
 
 

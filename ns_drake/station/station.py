@@ -45,8 +45,10 @@ from pydrake.multibody.plant import (
     MultibodyPlant,
 )
 from pydrake.multibody.tree import (
+    Frame,
     ModelInstanceIndex,
     PdControllerGains,
+    RigidBody,
 )
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Diagram, DiagramBuilder
@@ -101,7 +103,9 @@ class Station(Diagram):
 
     Attributes give the pieces a controller is built from: ``plant`` (the station's own,
     for making private contexts), ``rx90b`` and ``tool`` model instances, ``tcp_frame``,
-    ``sensor_frame``, ``environment`` (model instance or None) and ``sensor``.
+    ``sensor_frame``, ``environment`` (model instance or None), ``environment_body`` (its
+    body: the plateau or the tibia; or None), ``knee_frame`` (the femur's knee frame on the
+    knee's tool, else None) and ``sensor``.
 
     ``physics_only=True`` builds the physics alone: the plant with its models, servo,
     contact materials, gravity feed-forward and injected surface faults, none of the
@@ -132,11 +136,19 @@ class Station(Diagram):
         tool_body = plant.GetBodyIndices(self.tool)[0]
         self.weld = plant.WeldFrames(self.sensor_frame, plant.get_body(tool_body).body_frame())
         self.tcp_frame = plant.GetFrameByName("tcp", self.tool)
+        # The femur's knee frame (the ligaments' and the bone pose's reference), on the
+        # knee's tool only.
+        self.knee_frame: Frame | None = None
+        if plant.HasFrameNamed("knee_center", self.tool):
+            self.knee_frame = plant.GetFrameByName("knee_center", self.tool)
         self.environment: ModelInstanceIndex | None = None
+        # The environment's body: the plateau, or the tibia of the knee.
+        self.environment_body: RigidBody | None = None
         self.surface_joint = None
         if env_url is not None:
             self.environment = parser.AddModels(url=env_url)[0]
             env_body = plant.get_body(plant.GetBodyIndices(self.environment)[0])
+            self.environment_body = env_body
             # The surface is unknown to the controller: it may sit anywhere along its normal
             # and be tilted about world y (the controller's task frame stays level).
             X_WE = RigidTransform(
@@ -377,11 +389,10 @@ class Station(Diagram):
                     enabled=cfg.enabled,
                 )
             )
-        tibia = self.plant.get_body(self.plant.GetBodyIndices(self.environment)[0])
         return BlankevoortLigaments(
             plant=self.plant,
-            femur_frame=self.plant.GetFrameByName("knee_center", self.tool),
-            tibia_frame=tibia.body_frame(),
+            femur_frame=self.knee_frame,
+            tibia_frame=self.environment_body.body_frame(),
             ligaments=specs,
         )
 

@@ -89,6 +89,7 @@ from ns_drake.experiments.laxity.protocol import (
     excursion_limit_mm,
     laxity_force_directions,
     make_laxity_task,
+    push_direction,
 )
 from ns_drake.experiments.spec import ExperimentDiagram, ExperimentSpec
 
@@ -104,6 +105,7 @@ __all__ = [
     "excursion_limit_mm",
     "laxity_force_directions",
     "make_laxity_task",
+    "push_direction",
 ]
 
 

@@ -155,6 +155,11 @@ def laxity_force_directions(axis: str) -> np.ndarray:
     return D
 
 
+def push_direction(axis: str) -> np.ndarray:
+    """The test axis's own push (in K): its row of ``laxity_force_directions``."""
+    return laxity_force_directions(axis)[AXES[axis].index]
+
+
 def axis_labels(axis: str) -> list[str]:
     """Names of the three force slots of a test axis's run (the test axis by name)."""
     labels = list(FORCE_AXIS_NAMES)

@@ -41,7 +41,12 @@ import math
 
 import numpy as np
 
-from ns_drake.experiments.laxity import AXES, LAXITY, evaluate_laxity, laxity_force_directions
+from ns_drake.experiments.laxity import (
+    LAXITY,
+    evaluate_laxity,
+    laxity_force_directions,
+    push_direction,
+)
 from ns_drake.experiments.spec import ExperimentDiagram
 from ns_drake.experiments.superposition.compensator import BonePoseCompensator
 from ns_drake.experiments.superposition.measures import (
@@ -87,48 +92,69 @@ __all__ = [
 _REPLAYS = (("transected", False), ("compensated", True))
 
 
-def _model_entries(
+@dataclasses.dataclass(frozen=True)
+class RigStiffness:
+    """One angle's stiffnesses for the series-spring model (one per angle, shared by its
+    replays' entries): the system's compliance C_s at the knee (3x3, world) [m/N], k_s
+    along the push direction, the intact joint's k_j, the transected joint's k_0 [N/m],
+    and the plain replay's bones past the compensated one's (the recorded pose) [m]."""
+
+    C_s: np.ndarray
+    k_s: float
+    k_j: float
+    k_0: float
+    overshoot: np.ndarray
+
+
+def _rig_stiffness(
     handles: ExperimentDiagram,
     intact: PhaseSignals,
     replays: dict[str, PhaseSignals],
     push: np.ndarray,
     span: Span,
-    compensated: bool,
-    estimate: np.ndarray,
-) -> dict[str, float | list[float]]:
-    """The series-spring model's inputs, its predicted error [%] along the push direction
-    d (the one spring, and the coupled one with k_s,eff, see ``model``) and its 3-D
-    overshoot check.
-
-    k_s: the arm's servo compliance C at the recorded pose in series with the fixture,
+) -> RigStiffness:
+    """k_s: the arm's servo compliance C at the recorded pose in series with the fixture,
     along d; k_j: the intact joint's tangent stiffness (``tangent_stiffness``); k_0: the
     transected joint's from the two replays (``secant_stiffness``; NaN without the
-    compensated one). Compensated, the model predicts no error. Of a plain replay only:
-    ``bone_overshoot_mm``, its bones minus the compensated one's (at the recorded pose) in
-    the tibia frame, and ``series_overshoot_mm``, C_s times the ``estimate`` vector (see
-    the model's docstring)."""
+    compensated one), and the overshoot in the tibia frame (NaN without it too)."""
     sp = handles.scenario.superposition
     station = handles.station
     inside = (intact.t >= span.t0) & (intact.t <= span.t1)
     C_arm = np.full((3, 3), math.nan)
     if np.any(inside):
-        frame = station.plant.GetFrameByName("knee_center", station.tool)
         C_arm = servo_compliance_matrix(
-            station.plant, station.rx90b, frame, intact.q[inside].mean(0)
+            station.plant, station.rx90b, station.knee_frame, intact.q[inside].mean(0)
         )
     k_f = sp.fixture_stiffness_n_per_m
-    k_s = system_stiffness(float(push @ C_arm @ push), k_f)
-    C_s = C_arm + (np.eye(3) / k_f if k_f > 0.0 else 0.0)
-    k_j = tangent_stiffness(intact, push, span)
     k_0, overshoot = math.nan, np.full(3, math.nan)
     if {"transected", "compensated"} <= replays.keys():
         plain, at_pose = replays["transected"], replays["compensated"]
         k_0 = secant_stiffness(plain, at_pose, push, span)
         overshoot = mean_position(plain, span) - mean_position(at_pose, span)
+    return RigStiffness(
+        C_s=C_arm + (np.eye(3) / k_f if k_f > 0.0 else 0.0),
+        k_s=system_stiffness(float(push @ C_arm @ push), k_f),
+        k_j=tangent_stiffness(intact, push, span),
+        k_0=k_0,
+        overshoot=overshoot,
+    )
+
+
+def _model_entries(
+    rig: RigStiffness, push: np.ndarray, compensated: bool, estimate: np.ndarray
+) -> dict[str, float | list[float]]:
+    """The series-spring model's inputs, its predicted error [%] along the push direction
+    d (the one spring, and the coupled one with k_s,eff, see ``model``) and its 3-D
+    overshoot check. Compensated, the model predicts no error. Of a plain replay only:
+    ``bone_overshoot_mm``, its bones minus the compensated one's (at the recorded pose) in
+    the tibia frame, and ``series_overshoot_mm``, C_s times the ``estimate`` vector (see
+    the model's docstring)."""
+    k_s, k_j, k_0 = rig.k_s, rig.k_j, rig.k_0
     model = 0.0 if compensated else 100.0 * series_spring_error(k_s, k_0)
-    predicted = C_s @ estimate
+    predicted = rig.C_s @ estimate
     k_eff = coupled_system_stiffness(push, estimate, predicted)
     coupled = 0.0 if compensated else 100.0 * series_spring_error(k_eff, k_0)
+    overshoot = rig.overshoot
     if compensated:  # the overshoot check is the plain replay's
         overshoot = predicted = np.full(3, math.nan)
     return {
@@ -174,14 +200,23 @@ def _evaluate(handles: ExperimentDiagram, log: dict[str, np.ndarray], outcome) -
     laxity = evaluate_laxity(handles, log, outcome.sim_time_s)
     intact = phase_signals(handles.station, log)
     recording = record(handles.q0, log, intact.R_TF, intact.p_TF, outcome.sim_time_s)
-    push = laxity_force_directions(sp.load_axis)[AXES[sp.load_axis].index]
+    push = push_direction(sp.load_axis)
     index = ligament_index(scenario)
     replays, phases = _run_replays(handles, log, outcome, recording)
+    # Per angle, shared by its replays' entries: the truth and the rig's stiffnesses.
+    angles = [
+        (
+            span,
+            lax,
+            true_force(handles.station, intact, index, span),
+            _rig_stiffness(handles, intact, replays, push, span),
+        )
+        for span, lax in zip(measurement_spans(handles.task), laxity, strict=True)
+    ]
     entries = []
     for name, compensated in _REPLAYS[: 2 if sp.compensated else 1]:
         status = phases[name]["status"]
-        for span, lax in zip(measurement_spans(handles.task), laxity, strict=True):
-            truth = true_force(handles.station, intact, index, span)
+        for span, lax, truth, rig in angles:
             entry = {
                 "flexion_deg": span.flexion_deg,
                 "ligament": sp.ligament,
@@ -199,9 +234,7 @@ def _evaluate(handles: ExperimentDiagram, log: dict[str, np.ndarray], outcome) -
             if name in replays:
                 entry.update(in_situ_measures(intact, replays[name], truth, push, span))
             estimate = np.asarray(entry.get("in_situ_force_vector_n", np.full(3, math.nan)))
-            entry.update(
-                _model_entries(handles, intact, replays, push, span, compensated, estimate)
-            )
+            entry.update(_model_entries(rig, push, compensated, estimate))
             entries.append(entry)
     _add_compliance_bias(entries)
     return {

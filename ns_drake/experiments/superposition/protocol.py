@@ -90,8 +90,7 @@ def bone_poses(station: Station, plant_states: np.ndarray) -> tuple[np.ndarray, 
     rotations R_TF (N, 3, 3) and positions p_TF (N, 3) [m]."""
     plant = station.plant
     context = plant.CreateDefaultContext()
-    femur = plant.GetFrameByName("knee_center", station.tool)
-    tibia = plant.get_body(plant.GetBodyIndices(station.environment)[0]).body_frame()
+    femur, tibia = station.knee_frame, station.environment_body.body_frame()
     nq = plant.num_positions()
     R, p = np.empty((len(plant_states), 3, 3)), np.empty((len(plant_states), 3))
     for i, x in enumerate(plant_states):

@@ -20,7 +20,7 @@ from ns_drake.config import Scenario
 from ns_drake.experiments.laxity import laxity_force_directions
 from ns_drake.experiments.superposition.compensator import BonePoseCompensator
 from ns_drake.experiments.superposition.protocol import Recording, transected_scenario
-from ns_drake.experiments.wiring import nominal_task_frame
+from ns_drake.experiments.wiring import add_safety_monitor, nominal_task_frame
 from ns_drake.station.safety import SafetyMonitor
 from ns_drake.station.station import Station, make_station
 
@@ -54,8 +54,8 @@ def build_replay(scenario: Scenario, recording: Recording, *, compensated: bool)
             BonePoseCompensator(
                 plant=plant,
                 robot=station.rx90b,
-                femur_frame=plant.GetFrameByName("knee_center", station.tool),
-                tibia_body=plant.get_body(plant.GetBodyIndices(station.environment)[0]),
+                femur_frame=station.knee_frame,
+                tibia_body=station.environment_body,
                 gain_per_s=sp.compensation_gain_per_s,
                 period_s=1.0 / sp.tracker_rate_hz,
                 # As fast as the controllers may drive the arm.
@@ -74,20 +74,13 @@ def build_replay(scenario: Scenario, recording: Recording, *, compensated: bool)
         )
         command = compensator.GetOutputPort("desired_state")
     builder.Connect(command, station.GetInputPort("rx90b.desired_state"))
-    monitor = builder.AddNamedSystem(
-        "safety_monitor",
-        SafetyMonitor(
-            plant=plant,
-            robot=station.rx90b,
-            tcp_frame=station.tcp_frame,
-            X_WK=nominal_task_frame(scenario),
-            force_directions=laxity_force_directions(scenario.superposition.load_axis),
-            config=scenario.safety,
-        ),
-    )
-    builder.Connect(station.GetOutputPort("rx90b.state"), monitor.GetInputPort("robot_state"))
-    builder.Connect(
-        station.GetOutputPort("ft_sensor.wrench_world"), monitor.GetInputPort("wrench_world")
+    monitor = add_safety_monitor(
+        builder,
+        station,
+        None,  # no controller to stop: the run loop ends the replay at a limit
+        nominal_task_frame(scenario),
+        laxity_force_directions(scenario.superposition.load_axis),
+        scenario.safety,
     )
     replay = ReplayDiagram(None, station, monitor, recording)
     for name, port in (
