@@ -304,7 +304,7 @@ class TaskSpaceController(LeafSystem):
 
     def _initialize(self, context, state) -> None:
         q = self._state_port.Eval(context)[: self._nq]
-        R_WT, _, _ = self._kinematics(q)
+        R_WT = self._kinematics_cache.Eval(context)[0]
         state.get_mutable_vector(self._cmd).SetFromVector(np.r_[q, np.zeros(self._nv)])
         f_W = self._wrench_port.Eval(context)[:3] if self._wrench_port.HasValue(context) else None
         size = state.get_vector(self._force).size()

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from ns_drake.config import ScenarioError
 from ns_drake.experiments.registry import BASE_SCENARIOS
+from ns_drake.sim import exit_with_error
 from ns_drake.studies.benchmark import (
     BENCHMARK_DURATION_S,
     BENCHMARK_PARAM,
@@ -59,8 +60,7 @@ def check_study_arguments(args: argparse.Namespace) -> str | None:
     try:
         check_workers(args.workers)
     except SweepError as e:
-        print(f"error: {e}", file=sys.stderr)
-        raise SystemExit(2) from None
+        exit_with_error(str(e))
     return None if args.scenario is None else str(Path(args.scenario).resolve())
 
 

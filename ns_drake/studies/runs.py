@@ -30,10 +30,14 @@ from ns_drake.studies.trials import Trial
 SCALARS = (bool, int, float, str, type(None))
 
 
+def _label_parts(trial: Trial) -> list[str]:
+    """The trial's label values, or its id for a trial without labels."""
+    return [str(v) for _, v in trial.labels] or [trial.trial_id]
+
+
 def run_folder(out: str | Path, trial: Trial) -> Path:
     """``OUT/<label 1>/<label 2>/...`` (``OUT/<trial id>`` for a trial without labels)."""
-    parts = [str(v) for _, v in trial.labels] or [trial.trial_id]
-    return Path(out).joinpath(*parts)
+    return Path(out).joinpath(*_label_parts(trial))
 
 
 def scalar_metrics(metrics: dict[str, Any]) -> dict[str, Any]:
@@ -91,7 +95,7 @@ def watched_run(args: argparse.Namespace, trial: Trial) -> dict[str, Any]:
     meshcat = sim.make_meshcat(args)
     record = None
     if args.record is not None:
-        tag = "_".join(str(v) for _, v in trial.labels) or trial.trial_id
+        tag = "_".join(_label_parts(trial))
         record = args.record.with_name(f"{args.record.stem}_{tag}{args.record.suffix}")
     metrics = save_run(
         trial, args.out, meshcat=meshcat, record=record, progress=not args.no_progress
